@@ -1,0 +1,30 @@
+# Quick start: `make demo` and `make test`. Both run the idempotent setup first.
+VENV := .venv
+BIN := $(VENV)/bin
+export RASA_TELEMETRY_ENABLED := false
+
+.PHONY: setup demo test lint typecheck pytest bench clean
+
+setup:
+	@bash scripts/setup.sh
+
+demo: setup
+	$(BIN)/apprentice demo
+
+lint: setup
+	$(BIN)/ruff check dialogue nlu vision gwr bridge tests
+	$(BIN)/ruff format --check dialogue nlu vision gwr bridge tests
+
+typecheck: setup
+	$(BIN)/mypy
+
+pytest: setup
+	$(BIN)/python -m pytest -q
+
+test: lint typecheck pytest
+
+bench: setup
+	$(BIN)/apprentice bench all
+
+clean:
+	rm -rf $(VENV) .venv-rasa .mypy_cache .ruff_cache .pytest_cache

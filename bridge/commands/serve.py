@@ -1,0 +1,66 @@
+"""``apprentice serve`` and ``apprentice router``: run nodes, or a Zenoh router, in this process."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from bridge.config import ZenohSettings
+
+
+def add_network_arguments(parser: argparse.ArgumentParser) -> None:
+    """The Zenoh options every networked verb shares."""
+    parser.add_argument("--listen", action="append", metavar="ENDPOINT", help="e.g. tcp/127.0.0.1:7447")
+    parser.add_argument("--connect", action="append", metavar="ENDPOINT", help="e.g. tcp/192.0.2.10:7447")
+    parser.add_argument("--robot", default="local", help="key-expression namespace apprentice/<robot>/")
+    parser.add_argument("--zenoh-config", type=Path, metavar="FILE", help="a Zenoh JSON5 config (TLS, auth)")
+
+
+def register(verbs: argparse._SubParsersAction) -> None:
+    serve = verbs.add_parser("serve", help="run components as Zenoh nodes in this process")
+    serve.add_argument("--nodes", default="all", help="comma-separated node names, or 'all'")
+    add_network_arguments(serve)
+    serve.set_defaults(func=_serve)
+
+    router = verbs.add_parser("router", help="run a Zenoh router (no zenohd binary is needed)")
+    router.add_argument("--listen", action="append", metavar="ENDPOINT", help="default tcp/127.0.0.1:7447")
+    router.add_argument("--zenoh-config", type=Path, metavar="FILE", help="a Zenoh JSON5 config (TLS, auth)")
+    router.set_defaults(func=_router)
+
+
+def settings_from(args: argparse.Namespace) -> ZenohSettings:
+    from bridge.config import ZenohSettings
+
+    return ZenohSettings.from_args(
+        listen=args.listen, connect=args.connect, robot=args.robot, config_file=args.zenoh_config
+    )
+
+
+def _serve(args: argparse.Namespace) -> int:
+    from bridge.nodes import NODES
+    from bridge.runtime import run_nodes
+
+    names = list(NODES) if args.nodes == "all" else [n.strip() for n in args.nodes.split(",") if n.strip()]
+    unknown = [n for n in names if n not in NODES]
+    if unknown or not names:
+        print(
+            f"unknown node(s): {', '.join(unknown) or '(none given)'}; known: {', '.join(NODES)}",
+            file=sys.stderr,
+        )
+        return 2
+    run_nodes(settings_from(args), [NODES[n] for n in names])
+    return 0
+
+
+def _router(args: argparse.Namespace) -> int:
+    from bridge.config import DEFAULT_ROUTER_ENDPOINT, ZenohSettings
+    from bridge.runtime import run_nodes
+
+    settings = ZenohSettings(
+        mode="router", listen=args.listen or [DEFAULT_ROUTER_ENDPOINT], config_file=args.zenoh_config
+    )
+    run_nodes(settings, [])
+    return 0

@@ -1,0 +1,212 @@
+"""The node runtime: one Zenoh session per process, nodes declared on it, handlers on worker threads.
+
+A node's lifecycle is ``start()`` (declare its liveliness token, then ``setup()`` declares its
+subscribers, queryables and publishers) and ``close()`` (undeclare everything, join workers).
+Handlers never run on Zenoh's own threads: each subscription and queryable feeds a channel that a
+worker thread drains, so a slow handler only delays its own key. Every payload goes through the
+validation of bridge.protocol inside ``_guard``: a malformed message is answered with an error
+reply (queryables) or dropped with one log line and an event on ``errors`` (subscriptions), and
+the node keeps serving.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import logging
+import threading
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import zenoh
+
+from bridge import protocol
+from bridge.protocol import ProtocolError
+
+log = logging.getLogger(__name__)
+
+FIFO_CAPACITY = 256
+Payload = bytes
+
+
+class RemoteError(RuntimeError):
+    """A queryable answered with an error reply."""
+
+    def __init__(self, key: str, code: str, message: str) -> None:
+        super().__init__(f"{key}: {code}: {message}")
+        self.code = code
+
+
+class RequestTimeout(TimeoutError):
+    """Nobody answered a query in time (the component is down or too slow)."""
+
+
+class Node:
+    """Base class of every component node. Subclasses set ``component`` and implement ``setup``."""
+
+    component: ClassVar[str] = "node"
+
+    def __init__(self, session: zenoh.Session, robot: str = protocol.DEFAULT_ROBOT) -> None:
+        self.session = session
+        self.robot = robot
+        self._declared: list[Any] = []
+        self._workers: list[threading.Thread] = []
+
+    # --- lifecycle -----------------------------------------------------------------------------
+
+    def start(self) -> None:
+        self.setup()
+        # The token goes last: when others see the node alive, it is ready to serve.
+        token = self.session.liveliness().declare_token(protocol.alive_key(self.robot, self.component))
+        self._declared.append(token)
+        log.info("%s node up on robot %r", self.component, self.robot)
+
+    def setup(self) -> None:
+        """Declare subscriptions, queryables and publishers."""
+
+    def close(self) -> None:
+        for entity in reversed(self._declared):
+            try:
+                entity.undeclare()
+            except zenoh.ZError as exc:  # already gone with a closed session
+                log.debug("undeclare failed: %s", exc)
+        self._declared.clear()
+        for worker in self._workers:
+            worker.join(timeout=2.0)
+        self._workers.clear()
+
+    def __enter__(self) -> Node:
+        self.start()
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+    # --- declarations --------------------------------------------------------------------------
+
+    def key(self, relative: str) -> str:
+        return protocol.key(self.robot, relative)
+
+    def publisher(self, relative: str, *, drop_when_congested: bool = False) -> zenoh.Publisher:
+        """A publisher; frames use ``drop_when_congested`` so a slow consumer never stalls the camera."""
+        congestion = zenoh.CongestionControl.DROP if drop_when_congested else zenoh.CongestionControl.BLOCK
+        pub = self.session.declare_publisher(self.key(relative), congestion_control=congestion)
+        self._declared.append(pub)
+        return pub
+
+    def subscribe(
+        self, relative: str, handler: Callable[[Payload], None], *, latest_only: bool = False
+    ) -> None:
+        """Run ``handler(payload)`` for each sample; ``latest_only`` keeps just the newest (drop-oldest)."""
+        channel: Any = (
+            zenoh.handlers.RingChannel(1) if latest_only else zenoh.handlers.FifoChannel(FIFO_CAPACITY)
+        )
+        subscriber = self.session.declare_subscriber(self.key(relative), channel)
+        self._declared.append(subscriber)
+
+        def drain() -> None:
+            for sample in subscriber.handler:
+                self._guard(relative, functools.partial(handler, sample.payload.to_bytes()))
+
+        self._spawn(f"{self.component}:{relative}", drain)
+
+    def serve(self, relative: str, handler: Callable[[Payload], dict[str, Any]]) -> None:
+        """Answer queries on ``relative`` with ``handler(payload) -> JSON object``."""
+        queryable = self.session.declare_queryable(
+            self.key(relative), zenoh.handlers.FifoChannel(FIFO_CAPACITY)
+        )
+        self._declared.append(queryable)
+
+        def drain() -> None:
+            for query in queryable.handler:
+                with query:  # leaving the block finalises the query, so the caller stops waiting
+                    self._answer(relative, query, handler)
+
+        self._spawn(f"{self.component}:{relative}", drain)
+
+    # --- internals -----------------------------------------------------------------------------
+
+    def _answer(
+        self, relative: str, query: zenoh.Query, handler: Callable[[Payload], dict[str, Any]]
+    ) -> None:
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        try:
+            reply = handler(payload)
+        except ProtocolError as exc:
+            log.warning("%s: rejected a request on %s: %s", self.component, relative, exc)
+            query.reply_err(protocol.dumps(exc.to_reply()))
+        except Exception as exc:
+            log.exception("%s: request on %s failed", self.component, relative)
+            query.reply_err(protocol.dumps(ProtocolError("internal", str(exc)).to_reply()))
+        else:
+            query.reply(self.key(relative), protocol.dumps(reply))
+
+    def _guard(self, relative: str, work: Callable[[], None]) -> None:
+        try:
+            work()
+        except ProtocolError as exc:
+            log.warning("%s: dropped a message on %s: %s", self.component, relative, exc)
+            self._report(relative, exc)
+        except Exception as exc:
+            log.exception("%s: handler for %s failed", self.component, relative)
+            self._report(relative, ProtocolError("internal", str(exc)))
+
+    def _report(self, relative: str, error: ProtocolError) -> None:
+        event = protocol.error_event(self.component, relative, error)
+        self.session.put(self.key(protocol.ERRORS), protocol.dumps(event))
+
+    def _spawn(self, name: str, target: Callable[[], None]) -> None:
+        worker = threading.Thread(target=target, name=name, daemon=True)
+        worker.start()
+        self._workers.append(worker)
+
+
+def request(session: zenoh.Session, key: str, payload: dict[str, Any], timeout: float) -> dict[str, Any]:
+    """Query ``key`` with a JSON payload and return the first reply's JSON object.
+
+    Raises RemoteError for an error reply and RequestTimeout when nobody answers in time.
+    """
+    for reply in session.get(key, payload=protocol.dumps(payload), timeout=timeout):
+        if reply.ok is not None:
+            return json.loads(reply.ok.payload.to_bytes())
+        assert reply.err is not None
+        code, message = _error_fields(reply.err.payload.to_bytes())
+        raise RemoteError(key, code, message)
+    raise RequestTimeout(f"no reply from {key} within {timeout:.1f} s")
+
+
+def _error_fields(raw: bytes) -> tuple[str, str]:
+    try:
+        error = json.loads(raw)["error"]
+        return str(error["code"]), str(error["message"])
+    except (ValueError, KeyError, TypeError):
+        return "error", raw.decode(errors="replace")
+
+
+def watch_alive(session: zenoh.Session, robot: str, on_change: Callable[[str, bool], None]) -> Any:
+    """Call ``on_change(component, alive)`` for every node appearing or vanishing (history included).
+
+    Returns the liveliness subscriber; undeclare it to stop watching.
+    """
+    prefix = protocol.alive_key(robot, "")
+
+    def changed(sample: zenoh.Sample) -> None:
+        component = str(sample.key_expr)[len(prefix) :]
+        on_change(component, sample.kind == zenoh.SampleKind.PUT)
+
+    return session.liveliness().declare_subscriber(protocol.alive_key(robot, "*"), changed, history=True)
+
+
+def wait_alive(session: zenoh.Session, robot: str, component: str, timeout: float) -> bool:
+    """Block until ``component``'s liveliness token is visible (its node is ready), or time out."""
+    arrived = threading.Event()
+
+    def changed(name: str, up: bool) -> None:
+        if up and name == component:
+            arrived.set()
+
+    watcher = watch_alive(session, robot, changed)
+    try:
+        return arrived.wait(timeout)
+    finally:
+        watcher.undeclare()

@@ -1,0 +1,79 @@
+#!/usr/bin/env bash
+# One-command setup: Debian packages, the Python 3.11 venv (.venv) and the Rasa venv (.venv-rasa).
+# Idempotent: each venv carries a stamp of the hash of what it was installed from, and is
+# reinstalled only when that hash changes.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+APT_PACKAGES=(libusb-1.0-0 libgomp1 espeak-ng sox graphviz libportaudio2)
+
+log() { printf '[setup] %s\n' "$*"; }
+
+ensure_debian_packages() {
+    command -v dpkg-query >/dev/null 2>&1 || { log "not a Debian system: make sure ${APT_PACKAGES[*]} are installed"; return 0; }
+    local missing=()
+    for pkg in "${APT_PACKAGES[@]}"; do
+        dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
+    done
+    [ ${#missing[@]} -eq 0 ] && return 0
+    if [ "$(id -u)" -ne 0 ]; then
+        log "missing Debian packages: ${missing[*]}"
+        log "run as root:  sudo apt-get update && sudo apt-get install -y ${missing[*]}"
+        exit 1
+    fi
+    log "installing Debian packages: ${missing[*]}"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
+}
+
+find_python() {  # $1 = minor version, e.g. 3.11
+    local candidate
+    for candidate in "$(pyenv root 2>/dev/null)/versions/$1"*/bin/python "$(command -v "python$1" || true)"; do
+        [ -x "$candidate" ] && "$candidate" -c "import sys; assert sys.version_info[:2] == tuple(map(int, '$1'.split('.')))" 2>/dev/null \
+            && { echo "$candidate"; return 0; }
+    done
+    if [ "$1" = 3.11 ] && python3 -c "import sys; assert sys.version_info[:2] == (3, 11)" 2>/dev/null; then
+        command -v python3; return 0
+    fi
+    return 1
+}
+
+stamp_of() { cat "$@" | sha256sum | cut -d' ' -f1; }
+
+ensure_venv() {  # $1 = venv dir, $2 = python, $3.. = files hashed into the stamp; returns 1 when it must be (re)installed
+    local dir=$1 python=$2; shift 2
+    local want; want=$(stamp_of "$@")
+    if [ -f "$dir/.stamp" ] && [ "$(cat "$dir/.stamp")" = "$want" ]; then
+        return 0
+    fi
+    log "creating $dir with $python"
+    rm -rf "$dir"
+    "$python" -m venv "$dir"
+    "$dir/bin/python" -m pip install -q --upgrade pip==24.3.1
+    return 1
+}
+
+ensure_debian_packages
+
+PY311=$(find_python 3.11) || { log "Python 3.11 not found (pyenv or python3.11 on PATH)"; exit 1; }
+if ! ensure_venv .venv "$PY311" requirements.txt; then
+    .venv/bin/python -m pip install -q -r requirements.txt
+    stamp_of requirements.txt > .venv/.stamp
+    log ".venv ready"
+fi
+# The project itself, editable; redone (in seconds) only when pyproject.toml changes.
+if [ "$(cat .venv/.package-stamp 2>/dev/null)" != "$(stamp_of pyproject.toml)" ]; then
+    .venv/bin/python -m pip install -q --no-deps --no-build-isolation -e .
+    stamp_of pyproject.toml > .venv/.package-stamp
+fi
+
+if PY310=$(find_python 3.10); then
+    if ! ensure_venv .venv-rasa "$PY310" requirements-rasa.txt; then
+        log "installing Rasa into .venv-rasa (a few minutes, once)"
+        .venv-rasa/bin/python -m pip install -q -r requirements-rasa.txt
+        stamp_of requirements-rasa.txt > .venv-rasa/.stamp
+        log ".venv-rasa ready"
+    fi
+else
+    log "Python 3.10 not found: the Rasa NLU backend will report itself unavailable (the builtin backend is used)"
+fi
