@@ -51,6 +51,7 @@ class Node:
         self.robot = robot
         self._declared: list[Any] = []
         self._workers: list[threading.Thread] = []
+        self.stopping = threading.Event()
 
     # --- lifecycle -----------------------------------------------------------------------------
 
@@ -65,6 +66,7 @@ class Node:
         """Declare subscriptions, queryables and publishers."""
 
     def close(self) -> None:
+        self.stopping.set()
         for entity in reversed(self._declared):
             try:
                 entity.undeclare()

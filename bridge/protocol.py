@@ -28,6 +28,8 @@ CAMERA_RGBD = "camera/rgbd"
 VISION_OBJECTS = "vision/objects"
 VISION_COLLECT = "vision/collect"
 VISION_PROGRESS = "vision/progress"
+VISION_CANCEL = "vision/cancel"
+CAMERA_SCENE = "camera/scene"
 NLU_PARSE = "nlu/parse"
 MEMORY_LEARN = "memory/learn"
 MEMORY_RECOGNIZE = "memory/recognize"
@@ -49,6 +51,8 @@ MAX_SIZE = {
     VISION_OBJECTS: 4 * MIB,
     VISION_COLLECT: 64 * KIB,
     VISION_PROGRESS: 4 * KIB,
+    VISION_CANCEL: 4 * KIB,
+    CAMERA_SCENE: 4 * KIB,
     NLU_PARSE: 64 * KIB,
     MEMORY_LEARN: 128 * MIB,
     MEMORY_RECOGNIZE: 128 * MIB,
@@ -133,6 +137,31 @@ def decode_array(obj: Any, field: str, ndim: int) -> npt.NDArray[np.float32]:
     if not np.isfinite(arr).all():
         raise ProtocolError("malformed", f"{field}: contains NaN or infinity")
     return arr
+
+
+def encode_mask(mask: npt.NDArray[np.bool_]) -> dict[str, Any]:
+    """Row-major run lengths over the whole image, alternating background/foreground, background first."""
+    flat = np.ascontiguousarray(mask, dtype=bool).ravel()
+    edges = np.flatnonzero(np.diff(flat.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], edges, [flat.size]])
+    counts = np.diff(bounds).tolist()
+    if flat.size and flat[0]:
+        counts.insert(0, 0)
+    return {"encoding": "rle", "size": list(mask.shape), "counts": counts}
+
+
+def decode_mask(obj: Any) -> npt.NDArray[np.bool_]:
+    if not isinstance(obj, dict) or obj.get("encoding") != "rle":
+        raise ProtocolError("malformed", "mask: expected an rle mask object")
+    size, counts = obj.get("size"), obj.get("counts")
+    if not (isinstance(size, list) and len(size) == 2 and all(_is_count(n) for n in size)):
+        raise ProtocolError("malformed", "mask: size must be [height, width]")
+    if not isinstance(counts, list) or not all(_is_count(n) for n in counts):
+        raise ProtocolError("malformed", "mask: run lengths must be non-negative integers")
+    if sum(counts) != size[0] * size[1]:
+        raise ProtocolError("malformed", "mask: run lengths do not cover the image")
+    values = np.arange(len(counts)) % 2 == 1
+    return np.repeat(values, counts).reshape(size)
 
 
 def _is_count(n: Any) -> bool:

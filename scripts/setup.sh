@@ -63,7 +63,8 @@ if ! ensure_venv .venv "$PY311" requirements.txt; then
 fi
 # The project itself, editable; redone (in seconds) only when pyproject.toml changes.
 if [ "$(cat .venv/.package-stamp 2>/dev/null)" != "$(stamp_of pyproject.toml)" ]; then
-    .venv/bin/python -m pip install -q --no-deps --no-build-isolation -e .
+    # compat mode: a .pth with the checkout on sys.path, so packages added later import too
+    .venv/bin/python -m pip install -q --no-deps --no-build-isolation -e . --config-settings editable_mode=compat
     stamp_of pyproject.toml > .venv/.package-stamp
 fi
 

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from bridge.config import ZenohSettings
+    from bridge.service import ServiceConfig
 
 
 def add_network_arguments(parser: argparse.ArgumentParser) -> None:
@@ -21,7 +22,10 @@ def add_network_arguments(parser: argparse.ArgumentParser) -> None:
 
 def register(verbs: argparse._SubParsersAction) -> None:
     serve = verbs.add_parser("serve", help="run components as Zenoh nodes in this process")
-    serve.add_argument("--nodes", default="all", help="comma-separated node names, or 'all'")
+    serve.add_argument(
+        "--nodes", default="all", help="comma-separated: camera,vision,memory,nlu,dialogue,echo, or 'all'"
+    )
+    add_service_arguments(serve)
     add_network_arguments(serve)
     serve.set_defaults(func=_serve)
 
@@ -39,19 +43,42 @@ def settings_from(args: argparse.Namespace) -> ZenohSettings:
     )
 
 
-def _serve(args: argparse.Namespace) -> int:
-    from bridge.nodes import NODES
-    from bridge.runtime import run_nodes
+def add_service_arguments(parser: argparse.ArgumentParser) -> None:
+    """What the robot's nodes run with: the scene, the memory file, the NLU backend, the features."""
+    parser.add_argument(
+        "--scene", default="synthetic:empty", help="camera source: synthetic:CATEGORY, pcd:PATH"
+    )
+    parser.add_argument("--rate", type=float, default=15.0, help="camera frames per second")
+    parser.add_argument("--memory", type=Path, help="perceptual memory file (default .state/memory.sqlite)")
+    parser.add_argument("--nlu", choices=["rasa", "builtin"], default="rasa", help="NLU backend")
+    parser.add_argument(
+        "--features", default="default", help="feature extractor: default, random, handmade, PATH"
+    )
 
-    names = list(NODES) if args.nodes == "all" else [n.strip() for n in args.nodes.split(",") if n.strip()]
-    unknown = [n for n in names if n not in NODES]
-    if unknown or not names:
-        print(
-            f"unknown node(s): {', '.join(unknown) or '(none given)'}; known: {', '.join(NODES)}",
-            file=sys.stderr,
-        )
+
+def service_config(args: argparse.Namespace) -> ServiceConfig:
+    from bridge.service import ServiceConfig
+    from nlu import NLUConfig
+
+    config = ServiceConfig(
+        scene=args.scene, rate_hz=args.rate, nlu=NLUConfig(backend=args.nlu), features=args.features
+    )
+    if args.memory:
+        config.memory = args.memory
+    return config
+
+
+def _serve(args: argparse.Namespace) -> int:
+    from bridge.runtime import run_nodes
+    from bridge.service import ALL, factories
+
+    names = list(ALL) if args.nodes == "all" else [n.strip() for n in args.nodes.split(",") if n.strip()]
+    try:
+        built = factories(names, service_config(args))
+    except ValueError as exc:
+        print(exc, file=sys.stderr)
         return 2
-    run_nodes(settings_from(args), [NODES[n] for n in names])
+    run_nodes(settings_from(args), built)
     return 0
 
 

@@ -1,0 +1,107 @@
+"""``apprentice bench vision``: per-stage speed of segment + track + mask + crops on 640x480 frames.
+
+Frames: a synthetic showing (hand included) or, with ``--pcd``, the real PCL captures repeated. The
+process is pinned to ``--cores`` CPUs (default 1: the issue's one-core target of 33 ms per frame). The
+same frames are run once more without downsampling (pixel stride 1, 1 mm voxels, RANSAC on all points)
+to report the speed-up that the voxel grid and the organised subsampling buy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+NAME = "vision"
+HELP = "segment/track/mask/crop stage timings per 640x480 frame (median, p95, points/s)"
+TARGET_MS = 33.0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--frames", type=int, default=30, help="frames of the synthetic showing (default 30)")
+    parser.add_argument("--category", default="mug", help="synthetic category shown (default mug)")
+    parser.add_argument("--pcd", type=Path, nargs="*", default=None, help="time these PCD files instead")
+    parser.add_argument("--cores", type=int, default=1, help="CPUs the process may use (default 1)")
+    parser.add_argument("--baseline-frames", type=int, default=3, help="frames for the no-downsampling run")
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    import numpy as np
+
+    from vision.pipeline import PipelineConfig, VisionPipeline
+    from vision.segment import SegmentConfig
+
+    if hasattr(os, "sched_setaffinity") and args.cores > 0:
+        os.sched_setaffinity(0, set(sorted(os.sched_getaffinity(0))[: args.cores]))
+    frames, source = _frames(args)
+    timings, counts = _time(VisionPipeline(), frames)
+    full = SegmentConfig(stride=1, voxel_size=0.001, ransac_points=10**9, hull_points=10**9)
+    base_frames = frames[: max(1, args.baseline_frames)]
+    base, _ = _time(VisionPipeline(PipelineConfig(segment=full)), base_frames)
+    fast_same, _ = _time(VisionPipeline(), base_frames)
+    stages = {}
+    for stage in (s for s in timings if not s.endswith("_cpu") and s not in ("total", "cpu")):
+        ms, cpu_ms = np.asarray(timings[stage]), np.asarray(timings[f"{stage}_cpu"])
+        entry = {
+            "median_ms": round(float(np.median(ms)), 2),
+            "p95_ms": round(float(np.percentile(ms, 95)), 2),
+            "cpu_median_ms": round(float(np.median(cpu_ms)), 2),
+            "cpu_p95_ms": round(float(np.percentile(cpu_ms, 95)), 2),
+        }
+        if stage in counts:
+            per_s = np.asarray(counts[stage]) / np.maximum(cpu_ms, 1e-3) * 1000.0
+            entry["points_per_s"] = round(float(np.median(per_s)))
+        stages[stage] = entry
+    total = np.asarray(timings["total"])
+    base_total = float(np.median(base["cpu"]))
+    same_total = float(np.median(fast_same["cpu"]))
+    return {
+        "source": source,
+        "frames": len(frames),
+        "resolution": f"{frames[0].intrinsics.width}x{frames[0].intrinsics.height}",
+        "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+        "total_ms_median": round(float(np.median(total)), 2),
+        "total_ms_p95": round(float(np.percentile(total, 95)), 2),
+        # CPU time of the pinned process: what one dedicated core would take on a machine shared with others
+        "total_cpu_ms_median": round(float(np.median(timings["cpu"])), 2),
+        "total_cpu_ms_p95": round(float(np.percentile(timings["cpu"], 95)), 2),
+        "load_average": round(os.getloadavg()[0], 2),
+        "target_ms": TARGET_MS,
+        "meets_target": bool(np.median(timings["cpu"]) <= TARGET_MS),
+        "stages": stages,
+        "no_downsampling_total_cpu_ms_median": round(base_total, 1),
+        "speedup_vs_no_downsampling": round(base_total / max(same_total, 1e-6), 1),
+    }
+
+
+def _frames(args: argparse.Namespace) -> tuple[list[Any], str]:
+    if args.pcd:
+        from vision.sources.pcd import read_pcd
+
+        loaded = [read_pcd(p) for p in args.pcd]
+        return [loaded[i % len(loaded)] for i in range(max(args.frames, len(loaded)))], "pcd"
+    from vision.synthetic.showing import render_showing
+
+    return render_showing(args.category, 1, 1, n_frames=args.frames, seed=0), f"synthetic:{args.category}"
+
+
+def _time(pipeline: Any, frames: list[Any]) -> tuple[dict[str, list[float]], dict[str, list[int]]]:
+    pipeline.process(frames[0])  # warm-up: imports, Open3D and scipy first calls
+    pipeline.reset()
+    timings: dict[str, list[float]] = {}
+    counts: dict[str, list[int]] = {}
+    for frame in frames:
+        start, cpu = time.perf_counter(), time.process_time()
+        result = pipeline.process(frame)
+        wall = (time.perf_counter() - start) * 1000.0
+        timings.setdefault("cpu", []).append((time.process_time() - cpu) * 1000.0)
+        for stage, ms in result.timings_ms.items():
+            timings.setdefault(stage, []).append(ms)
+        for stage, ms in result.cpu_ms.items():
+            timings.setdefault(f"{stage}_cpu", []).append(ms)
+        timings["total"][-1] = wall  # the wall clock, including the glue between stages
+        for stage, n in result.counts.items():
+            counts.setdefault(stage, []).append(n)
+    return timings, counts

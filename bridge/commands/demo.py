@@ -1,0 +1,47 @@
+"""``apprentice demo``: the main job on the embedded default, with nothing attached.
+
+Starts the robot's nodes on Zenoh, plays a teaching conversation against the synthetic scene,
+prints the transcript with timings and the learned knowledge, and writes a PNG summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from bridge.commands.serve import add_service_arguments, service_config
+
+
+def register(verbs: argparse._SubParsersAction) -> None:
+    parser = verbs.add_parser("demo", help="a scripted teaching conversation on the synthetic scene")
+    parser.add_argument("--out", type=Path, default=Path("demo-output"), help="folder for the summary PNG")
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    add_service_arguments(parser)
+    parser.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from bridge.demo import DEFAULT_PLAN, format_transcript, run_demo, write_summary
+    from bridge.world import RobotService
+    from dialogue.similarity import EmbeddingSimilarity
+
+    config = service_config(args)
+    if args.memory is None:
+        config.memory = args.out / "memory.sqlite"
+    print("starting the robot's nodes (camera, vision, NLU, memory) ...", file=sys.stderr)
+    service = RobotService(config)
+    try:
+        report = run_demo(service, EmbeddingSimilarity(), DEFAULT_PLAN)
+    finally:
+        service.close()
+    summary = args.out / "summary.png"
+    write_summary(report, summary)
+    if args.json:
+        lines = [{"speaker": x.speaker, "text": x.text, "at_s": round(x.at_s, 2)} for x in report.lines]
+        print(json.dumps({"lines": lines, "knowledge": report.knowledge, "summary": str(summary)}, indent=2))
+    else:
+        print(format_transcript(report))
+        print(f"summary of what was learned: {summary}")
+    return 0

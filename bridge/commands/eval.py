@@ -1,0 +1,232 @@
+"""``apprentice eval PROTOCOL``: incremental, teacher, openset and forgetting on the synthetic corpus.
+
+The corpus (vision.synthetic: the main categories, every instance, the four sessions) is rendered once
+into preprocessed views (vision.backbone.ViewStore), turned into features by the chosen extractor
+through the feature cache, and handed to gwr.evaluation as plain arrays. Results are printed (a table,
+or one JSON object with ``--json``) and written to ``--out`` as JSON and PNG plots.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+logger = logging.getLogger(__name__)
+PROTOCOLS = ("incremental", "teacher", "openset", "forgetting")
+
+
+def register(verbs: argparse._SubParsersAction) -> None:
+    parser = verbs.add_parser("eval", help="run an evaluation protocol on the synthetic corpus")
+    protocols = parser.add_subparsers(dest="protocol", metavar="PROTOCOL", required=True)
+    helps = {
+        "incremental": "incremental accuracy as Part et al. Sec. IV-C (sequential and shuffled)",
+        "teacher": "simulated teacher of the open-ended protocol (TLC, QCI, AIC, GCA, APA)",
+        "openset": "AUROC and accuracy/unknown trade-off with never-taught categories",
+        "forgetting": "accuracy on the first-learned categories after learning all others",
+    }
+    for name in PROTOCOLS:
+        sub = protocols.add_parser(name, help=helps[name])
+        add_corpus_arguments(sub)
+        sub.add_argument("--runs", type=int, default=10, help="runs (random orders / splits), default 10")
+        sub.add_argument("--seed", type=int, default=0, help="seed of the runs")
+        sub.add_argument("--out", type=Path, default=Path("eval-results"), help="folder for JSON and PNG")
+        sub.add_argument("--no-plots", action="store_true", help="write the JSON only")
+        sub.add_argument("--json", action="store_true", help="print one JSON object")
+        sub.set_defaults(func=_handle)
+
+
+def add_corpus_arguments(parser: argparse.ArgumentParser) -> None:
+    """Which data and which features (shared with ``apprentice bench features``)."""
+    parser.add_argument(
+        "--features",
+        default="default",
+        help="default (the shipped backbone), shipped, random, imagenet, handmade, or a weights file",
+    )
+    parser.add_argument("--architecture", default=None, help="resnet10/18/34/50 (default: the weights')")
+    parser.add_argument(
+        "--pooling", choices=("avg", "max"), default="max", help="global pooling (default max)"
+    )
+    parser.add_argument(
+        "--input-size", type=int, default=None, help="ResNet input side (default: the weights')"
+    )
+    parser.add_argument(
+        "--standardize",
+        choices=("base", "self", "none"),
+        default="base",
+        help="when the weights carry no standardiser: fit mean/std on the base categories (default), on "
+        "the evaluated views themselves, or not at all",
+    )
+    parser.add_argument("--categories", default=None, help="comma-separated subset of the main categories")
+    parser.add_argument(
+        "--instances", type=int, default=None, help="at most this many instances per category"
+    )
+    parser.add_argument("--sessions", default="1,2,3,4", help="comma-separated session ids (default 1,2,3,4)")
+    parser.add_argument("--frames", type=int, default=8, help="frames rendered per showing (default 8)")
+    parser.add_argument("--resolution", default="320x240", help="render size WxH (default 320x240)")
+    parser.add_argument("--views-dir", type=Path, default=None, help="rendered-view store (default cache)")
+    parser.add_argument("--cache-dir", type=Path, default=None, help="feature cache (default cache)")
+
+
+def _handle(args: argparse.Namespace) -> int:
+    from bridge.console import print_json, print_table
+
+    try:
+        corpus = load_corpus(args)
+    except (ValueError, RuntimeError, OSError) as exc:
+        print(f"apprentice eval: {exc}", file=sys.stderr)
+        return 2
+    start = time.monotonic()
+    result = run_protocol(args.protocol, corpus["data"], args.runs, args.seed)
+    result = {
+        "protocol": args.protocol,
+        "features": corpus["features"],
+        "corpus": corpus["summary"],
+        "seconds": {"features": corpus["seconds"], "protocol": round(time.monotonic() - start, 2)},
+        **result,
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / f"{args.protocol}.json").write_text(json.dumps(result, indent=1, default=_plain) + "\n")
+    if not args.no_plots:
+        result["plots"] = [str(p) for p in write_plots(args.protocol, result, args.out)]
+    if args.json:
+        print_json(result)
+    else:
+        print_table(f"eval {args.protocol}", _summary(args.protocol, result))
+    return 0
+
+
+def load_corpus(args: argparse.Namespace) -> dict[str, Any]:
+    """Render (or read) the views, extract features through the cache, wrap them for gwr.evaluation."""
+    from gwr.evaluation import FeatureSet
+    from vision.backbone import RenderConfig, ViewStore
+    from vision.feature_cache import FeatureCache
+    from vision.features import Standardizer, collinearity, make_extractor
+    from vision.synthetic.catalog import load_catalog
+
+    start = time.monotonic()
+    catalog = load_catalog()
+    names = args.categories.split(",") if args.categories else catalog.ids()
+    sessions = [int(s) for s in args.sessions.split(",")]
+    width, height = (int(v) for v in args.resolution.lower().split("x"))
+    store = ViewStore(args.views_dir, RenderConfig(width=width, height=height, n_frames=args.frames))
+
+    def instances(category: str) -> list[int]:
+        ids = [i.id for i in catalog.category(category).instances]
+        return ids[: args.instances] if args.instances else ids
+
+    views = store.collect(names, instances, sessions)
+    if not views.views:
+        raise ValueError("the selected showings produced no views")
+    overrides: dict[str, Any] = {"pooling": args.pooling}
+    if args.architecture:
+        overrides["architecture"] = args.architecture
+    if args.input_size:
+        overrides["input_size"] = args.input_size
+    extractor = (
+        make_extractor("handmade")
+        if args.features == "handmade"
+        else make_extractor(args.features, **overrides)
+    )
+    logger.info("features: %s", extractor.describe())
+    cache = FeatureCache(args.cache_dir)
+    if extractor.standardizer is None and args.standardize != "none":
+        reference = views.views if args.standardize == "self" else _base_views(store, catalog, sessions)
+        extractor.standardizer = Standardizer.fit(cache.extract_raw(extractor, reference))
+    features = cache(extractor, views.views)
+    data = FeatureSet.build(features, views.labels, views.instances, views.sessions)
+    return {
+        "data": data,
+        "features": {
+            **extractor.describe(),
+            "cache_hits": cache.stats.hits,
+            "cache_misses": cache.stats.misses,
+        },
+        "summary": {
+            "categories": len(data.classes),
+            "showings": len(data.showings()),
+            "views": len(data.labels),
+            "sessions": sessions,
+            "frames_per_showing": args.frames,
+            "collinearity": collinearity(features),
+        },
+        "seconds": round(time.monotonic() - start, 2),
+    }
+
+
+def _base_views(store: Any, catalog: Any, sessions: list[int]) -> list[Any]:
+    """Views the standardiser is fitted on: the base categories, disjoint from the evaluated ones."""
+    base = catalog.ids(base=True)
+    if not base:
+        raise ValueError("no base categories to standardise on: use --standardize self or none")
+    return list(store.collect(base, lambda c: [catalog.category(c).instances[0].id], sessions).views)
+
+
+def run_protocol(protocol: str, data: Any, runs: int, seed: int) -> dict[str, Any]:
+    from gwr import Learner, LearnerConfig
+    from gwr.evaluation import (
+        ForgettingConfig,
+        IncrementalConfig,
+        OpenSetConfig,
+        TeacherConfig,
+        forgetting,
+        incremental_accuracy,
+        open_set,
+        simulated_teacher,
+    )
+
+    def make_learner() -> Learner:
+        return Learner(LearnerConfig())
+
+    if protocol == "incremental":
+        cfg = IncrementalConfig(runs=runs, seed=seed)
+        return {
+            order: incremental_accuracy(data, make_learner, order, cfg)
+            for order in ("sequential", "shuffled")
+        }
+    if protocol == "teacher":
+        return simulated_teacher(data, make_learner, TeacherConfig(runs=runs, seed=seed))
+    if protocol == "openset":
+        return open_set(data, make_learner, OpenSetConfig(runs=runs, seed=seed))
+    return forgetting(data, make_learner, ForgettingConfig(runs=runs, seed=seed))
+
+
+def write_plots(protocol: str, result: dict[str, Any], out: Path) -> list[Path]:
+    from gwr import plots
+
+    name = result["features"].get("weights_source", "")
+    if protocol == "incremental":
+        orders = {k: result[k] for k in ("sequential", "shuffled")}
+        return [plots.plot_incremental(orders, out / "incremental.png", title=f"features: {name}")]
+    if protocol == "teacher":
+        return [plots.plot_teacher(result, out / "teacher.png")]
+    if protocol == "openset":
+        return [plots.plot_openset(result, out / "openset.png")]
+    return [plots.plot_forgetting(result, out / "forgetting.png")]
+
+
+def _summary(protocol: str, result: dict[str, Any]) -> dict[str, Any]:
+    head = {"features": result["features"]["weights_source"], "views": result["corpus"]["views"]}
+    if protocol == "incremental":
+        return {
+            **head,
+            **{
+                f"{o} final": f"{result[o]['final_mean']:.3f} ± {result[o]['final_std']:.3f}"
+                for o in ("sequential", "shuffled")
+            },
+        }
+    if protocol == "teacher":
+        return {**head, **{k: round(result[k], 3) for k in ("TLC", "QCI", "AIC", "GCA", "APA")}}
+    if protocol == "openset":
+        return {**head, "AUROC": result["auroc_mean"], **result["operating_point"]}
+    return {**head, **{k: round(result[k], 3) for k in ("before_mean", "after_mean", "drop_mean")}}
+
+
+def _plain(obj: Any) -> Any:
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

@@ -1,0 +1,97 @@
+"""``apprentice record`` and ``apprentice replay``: teaching sessions to and from MCAP files."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+from bridge.commands.serve import add_network_arguments, add_service_arguments, service_config, settings_from
+
+
+def register(verbs: argparse._SubParsersAction) -> None:
+    record = verbs.add_parser("record", help="record a running session (frames, utterances, states) to MCAP")
+    record.add_argument("--out", type=Path, required=True, metavar="FILE.mcap")
+    record.add_argument("--no-frames", action="store_true", help="record everything but the camera frames")
+    add_network_arguments(record)
+    record.set_defaults(func=_record)
+
+    replay = verbs.add_parser("replay", help="replay a recorded session headless through the real nodes")
+    replay.add_argument("recording", type=Path, metavar="FILE.mcap")
+    replay.add_argument("--speed", default="max", help="1 (recorded timing), any factor, or max (default)")
+    replay.add_argument("--json", action="store_true", help="print turns, matches, knowledge as JSON")
+    add_service_arguments(replay)
+    replay.set_defaults(func=_replay, nlu="builtin")
+
+
+def _record(args: argparse.Namespace) -> int:
+    import threading
+
+    import zenoh
+
+    from bridge.recording import SessionRecorder
+
+    stop = threading.Event()
+    with zenoh.open(settings_from(args).to_zenoh()) as session:
+        recorder = SessionRecorder(session, args.robot, args.out, frames=not args.no_frames)
+        print(f"recording apprentice/{args.robot}/** into {args.out}; Ctrl-C to stop", file=sys.stderr)
+        try:
+            stop.wait()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            recorder.close()
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from bridge.node import wait_alive
+    from bridge.ports import Client
+    from bridge.replay import replay
+    from bridge.service import factories
+    from bridge.world import open_loopback_pair
+    from vision.recording import RecordingError, SessionReader
+
+    try:
+        SessionReader(args.recording)  # fail before starting any node
+    except RecordingError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    speed = None if args.speed == "max" else float(args.speed)
+    config = service_config(args)
+    robot = "replay"
+    with tempfile.TemporaryDirectory(prefix="apprentice-replay-") as tmp:
+        if args.memory is None:
+            config.memory = Path(tmp) / "memory.sqlite"
+        with open_loopback_pair() as (server, client):
+            nodes = [f(server, robot) for f in factories(["vision", "memory", "nlu", "dialogue"], config)]
+            for node in nodes:
+                node.start()
+            try:
+                for component in ("vision", "memory", "nlu", "dialogue"):
+                    wait_alive(client, robot, component, timeout=120)
+                result = replay(args.recording, client, robot, speed)
+                labels = Client(client, robot, "memory").ask("memory/labels", {}, timeout=30)["labels"]
+                result.knowledge = [item["label"] for item in labels]
+            except RecordingError as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                return 2
+            finally:
+                for node in reversed(nodes):
+                    node.close()
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2))
+    else:
+        for turn in result.turns:
+            mark = "  " if turn.matched else "! "
+            if turn.user is not None:
+                print(f"{mark}user: {turn.user}")
+            for expected, actual in zip(turn.expected, turn.actual, strict=False):
+                print(f"{mark}robot: {actual}" + ("" if expected == actual else f"   (recorded: {expected})"))
+        summary = result.to_json()
+        print(
+            f"{summary['matched']} matched, {summary['mismatched']} mismatched; knowledge: {result.knowledge}"
+        )
+    return 0

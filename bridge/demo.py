@@ -1,0 +1,233 @@
+"""The demo: a teacher teaches the robot a few objects and checks it recognises them from new views.
+
+The teacher is a scripted person who answers truthfully about what the camera shows: it names an
+object the robot does not know, says "Yes." to a right answer and corrects a wrong one ("No, it's
+laundry detergent."). Its next line depends on the dialogue state, so the conversation holds
+whatever the learner answers. It runs the dialogue manager against the real components (camera,
+vision, NLU, memory) over Zenoh, exactly as ``test-dialogues`` does.
+"""
+
+from __future__ import annotations
+
+import io
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from PIL import Image, ImageDraw
+
+from bridge import protocol
+from bridge.ports import (
+    CollectedViews,
+    Timeouts,
+    ZenohMemory,
+    ZenohPerception,
+    ZenohSpeech,
+    ZenohStateListener,
+    ZenohUnderstanding,
+)
+from bridge.world import ROBOT, RobotService, ScriptedWorld
+from dialogue import machine
+from dialogue.machine import DialogueManager
+from dialogue.ports import LabelSimilarity, Ports
+from dialogue.script import CameraSource, Script
+
+log = logging.getLogger(__name__)
+MAX_EXCHANGES = 8
+SETTLE_TIMEOUT_S = 90.0
+QUIET_S = 0.4
+
+
+@dataclass(frozen=True)
+class Showing:
+    """One object in front of the robot: corpus category, instance and session."""
+
+    category: str
+    instance: int = 1
+    session: int = 1
+
+    @property
+    def label(self) -> str:
+        return self.category.replace("_", " ")
+
+    @property
+    def scene(self) -> str:
+        return f"synthetic:{self.category}/{self.instance}@{self.session}"
+
+
+@dataclass(frozen=True)
+class Step:
+    showing: Showing
+    opening: str  # what the teacher says first: "This is a ..." (teach) or "What is this?" (ask)
+
+
+DEFAULT_PLAN = (
+    Step(Showing("mug"), "What is this?"),  # nothing known yet: the robot asks what it is
+    Step(Showing("banana"), "This is a banana."),
+    Step(Showing("shampoo"), "This is a shampoo."),
+    Step(Showing("mug", 2, 3), "What is this?"),  # another mug, another table and light
+    Step(Showing("banana", 2, 4), "What is this?"),
+    Step(Showing("shampoo", 2, 2), "What is this?"),
+    Step(Showing("laundry_detergent"), "What is this?"),  # new: mistaken for a known one, corrected
+    Step(Showing("laundry_detergent", 2, 3), "What is this?"),
+)
+
+
+@dataclass
+class Line:
+    speaker: str
+    text: str
+    at_s: float
+
+
+@dataclass
+class DemoReport:
+    lines: list[Line] = field(default_factory=list)
+    recognitions: list[tuple[str, str | None]] = field(default_factory=list)  # (truth, robot's answer)
+    knowledge: list[dict[str, object]] = field(default_factory=list)
+    previews: dict[str, list[bytes]] = field(default_factory=dict)
+    duration_s: float = 0.0
+
+
+class _Voice:
+    """The robot's Speech port for the demo: publishes on speech/out and keeps the transcript."""
+
+    def __init__(self, inner: ZenohSpeech, report: DemoReport, started: float) -> None:
+        self.inner = inner
+        self.report = report
+        self.started = started
+
+    def say(self, text: str) -> None:
+        self.inner.say(text)
+        self.report.lines.append(Line("robot", text, time.perf_counter() - self.started))
+
+
+class _RecordingMemory(ZenohMemory):
+    """The memory port, also keeping the crops each label was learned from (for the summary)."""
+
+    def __init__(self, client: object, report: DemoReport) -> None:
+        super().__init__(client, ROBOT, Timeouts())  # type: ignore[arg-type]
+        self.report = report
+
+    def learn(self, label: str, views: Sequence[object]) -> None:
+        super().learn(label, views)
+        strips = [v.preview_png for v in views if isinstance(v, CollectedViews) and v.preview_png]
+        self.report.previews.setdefault(label, []).extend(strips)
+
+
+def run_demo(service: RobotService, similarity: LabelSimilarity | None, plan: Sequence[Step]) -> DemoReport:
+    report = DemoReport()
+    started = time.perf_counter()
+    world = ScriptedWorld(service, Script(name="demo", turns=()), similarity)
+    client, timeouts = service.client, Timeouts()
+    perception = world.perception
+    perception.previews = True
+    ports = Ports(
+        understanding=ZenohUnderstanding(client, ROBOT, timeouts),
+        perception=perception,
+        memory=_RecordingMemory(client, report),
+        speech=_Voice(world.ports().speech, report, started),  # type: ignore[arg-type]
+        listener=ZenohStateListener(client.declare_publisher(protocol.key(ROBOT, protocol.DIALOGUE_STATE))),
+        similarity=similarity,
+    )
+    manager = DialogueManager(ports)
+    world.attach(manager)
+    try:
+        for step in plan:
+            _play(step, manager, world, perception, report, started)
+        report.knowledge = [
+            {"label": k.label, "aliases": list(k.aliases), "views": k.views} for k in ports.memory.labels()
+        ]
+    finally:
+        world.close()
+    report.duration_s = time.perf_counter() - started
+    return report
+
+
+def _play(
+    step: Step,
+    manager: DialogueManager,
+    world: ScriptedWorld,
+    perception: ZenohPerception,
+    report: DemoReport,
+    started: float,
+) -> None:
+    world.show(CameraSource("synthetic", step.showing.category, step.showing.instance, step.showing.session))
+    report.lines.append(Line("show", step.showing.scene, time.perf_counter() - started))
+    utterance: str | None = step.opening
+    asked = step.opening == "What is this?"
+    for _ in range(MAX_EXCHANGES):
+        if utterance is None:
+            return
+        report.lines.append(Line("user", utterance, time.perf_counter() - started))
+        manager.on_user_utterance(utterance)
+        _settle(manager, report)
+        if asked and manager.state in (machine.AWAITING_FEEDBACK, machine.ASKING_NAME):
+            report.recognitions.append((step.showing.label, manager.recognised))
+            asked = False
+        utterance = _answer(manager, step.showing.label)
+
+
+def _answer(manager: DialogueManager, truth: str) -> str | None:
+    """What a truthful teacher says next, given the state the robot is in."""
+    state = manager.state
+    if state == machine.AWAITING_FEEDBACK:
+        return "Yes." if manager.recognised == truth else f"No, it's {truth}."
+    if state == machine.ASKING_NAME:
+        return f"It's a {truth}."
+    if state == machine.CONFIRMING_LABEL:
+        return "Yes." if manager.label == truth else "No."
+    if state == machine.CONFIRMING_ALIAS:
+        return "No."
+    return None
+
+
+def _settle(manager: DialogueManager, report: DemoReport) -> None:
+    """Wait until the robot has finished collecting views and said all it will say."""
+    deadline = time.monotonic() + SETTLE_TIMEOUT_S
+    heard, quiet_since = len(report.lines), time.monotonic()
+    while time.monotonic() < deadline:
+        time.sleep(0.05)
+        if len(report.lines) != heard:
+            heard, quiet_since = len(report.lines), time.monotonic()
+        if not manager.busy and time.monotonic() - quiet_since >= QUIET_S:
+            return
+    log.warning("the robot was still busy after %.0f s", SETTLE_TIMEOUT_S)
+
+
+def format_transcript(report: DemoReport) -> str:
+    out = []
+    for line in report.lines:
+        if line.speaker == "show":
+            out.append(f"[{line.at_s:6.1f} s] -- the teacher shows {line.text}")
+        else:
+            out.append(f"[{line.at_s:6.1f} s] {line.speaker:>5}: {line.text}")
+    right = sum(truth == said for truth, said in report.recognitions)
+    out.append("")
+    out.append(f"recognised {right} of {len(report.recognitions)} objects shown for recognition")
+    out.append("knowledge: " + ", ".join(f"{k['label']} ({k['views']} views)" for k in report.knowledge))
+    out.append(f"demo took {report.duration_s:.1f} s")
+    return "\n".join(out)
+
+
+def write_summary(report: DemoReport, path: Path) -> None:
+    """One row per learned label: its name and the colour crops it was learned from."""
+    rows = [
+        (label, [Image.open(io.BytesIO(png)) for png in strips]) for label, strips in report.previews.items()
+    ]
+    width = max((sum(im.width for im in images) for _, images in rows), default=256) + 160
+    height = max(1, sum(max((im.height for im in images), default=64) for _, images in rows))
+    sheet = Image.new("RGB", (width, height), "white")
+    draw = ImageDraw.Draw(sheet)
+    y = 0
+    for label, images in rows:
+        draw.text((8, y + 24), label, fill="black")
+        x = 160
+        for image in images:
+            sheet.paste(image, (x, y))
+            x += image.width
+        y += max((im.height for im in images), default=64)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sheet.save(path)

@@ -1,0 +1,236 @@
+"""The vision node: segment-track-mask on every camera frame, and view collection with features.
+
+Frames arrive on ``camera/rgbd`` through a drop-oldest subscription: when the pipeline is slower
+than the camera, it skips to the newest frame instead of falling behind. Each processed frame is
+published on ``vision/objects``. A ``vision/collect`` request gathers the accepted 224×224 views of
+the object of interest (progress on ``vision/progress``) and answers with their features, extracted
+in one batch when the collection ends.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import logging
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import zenoh
+from PIL import Image
+
+from bridge import protocol
+from bridge.node import Node, Payload
+from bridge.protocol import ProtocolError
+from vision.features import FeatureExtractor, FeatureInput, make_extractor
+from vision.pipeline import FrameResult, PipelineConfig, VisionPipeline
+from vision.preprocess import View
+
+log = logging.getLogger(__name__)
+MAX_VIEWS = 200
+MAX_TIMEOUT_S = 600.0
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    """When a collection gives up before its time-out (in processed frames, about 1 s at 15 Hz)."""
+
+    absent_frames: int = 15  # no object in view: "no_object" before any view, "lost" after some
+    ambiguous_frames: int = 15  # several objects, none being moved
+
+
+@dataclass
+class Collection:
+    request_id: int
+    needed: int
+    track_id: int | None
+    preview: bool = False
+    views: list[View] = field(default_factory=list)
+    absent: int = 0
+    ambiguous: int = 0
+    status: str | None = None  # set when the collection ends early
+    done: threading.Event = field(default_factory=threading.Event)
+
+
+class VisionNode(Node):
+    component = "vision"
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        robot: str,
+        *,
+        pipeline: PipelineConfig | None = None,
+        features: FeatureExtractor | str = "default",
+        collect: CollectConfig | None = None,
+    ) -> None:
+        super().__init__(session, robot)
+        self.pipeline = VisionPipeline(pipeline)
+        self.extractor = make_extractor(features) if isinstance(features, str) else features
+        log.info("features: %s", self.extractor.describe())
+        self.collect_config = collect or CollectConfig()
+        self._collection: Collection | None = None
+        self._lock = threading.Lock()
+        self.frames_processed = 0
+
+    @property
+    def backbone(self) -> str:
+        return self.extractor.identity
+
+    def setup(self) -> None:
+        self._objects = self.publisher(protocol.VISION_OBJECTS)
+        self._progress = self.publisher(protocol.VISION_PROGRESS)
+        self.subscribe(protocol.CAMERA_RGBD, self._on_frame, latest_only=True)
+        self.subscribe(protocol.VISION_CANCEL, self._on_cancel)
+        self.serve(protocol.VISION_COLLECT, self._on_collect)
+
+    # --- frames ---------------------------------------------------------------------------------
+
+    def _on_frame(self, payload: Payload) -> None:
+        frame = protocol.parse_frame(payload)
+        result = self.pipeline.process(frame)
+        self.frames_processed += 1
+        self._objects.put(protocol.dumps(objects_message(result, frame.frame_id)))
+        with self._lock:
+            collection = self._collection
+        if collection is not None and not collection.done.is_set():
+            self._advance(collection, result)
+
+    def _advance(self, collection: Collection, result: FrameResult) -> None:
+        tracked = [o for o in result.objects if o.track_id is not None]
+        wanted = collection.track_id if collection.track_id is not None else result.focus_id
+        present = any(o.track_id == wanted for o in tracked) if wanted is not None else False
+        config = self.collect_config
+        collection.absent = 0 if present else collection.absent + 1
+        collection.ambiguous = collection.ambiguous + 1 if len(tracked) > 1 and wanted is None else 0
+        if collection.absent >= config.absent_frames and not collection.ambiguous:
+            self._finish(collection, "lost" if collection.views else "no_object")
+            return
+        if collection.ambiguous >= config.ambiguous_frames and not collection.views:
+            self._finish(collection, "ambiguous")
+            return
+        view = result.view
+        if view is None or not view.accepted or (wanted is not None and view.track_id != wanted):
+            return
+        if collection.track_id is None:
+            collection.track_id = view.track_id  # stay with the object the views started on
+        collection.views.append(view)
+        progress = {
+            "request_id": collection.request_id,
+            "collected": len(collection.views),
+            "needed": collection.needed,
+            "stamp": time.time(),
+        }
+        self._progress.put(protocol.dumps(progress))
+        if len(collection.views) >= collection.needed:
+            self._finish(collection, "complete")
+
+    @staticmethod
+    def _finish(collection: Collection, status: str) -> None:
+        collection.status = status
+        collection.done.set()
+
+    # --- collection -----------------------------------------------------------------------------
+
+    def _on_collect(self, payload: Payload) -> dict[str, Any]:
+        collection, timeout = self._parse_collect(payload)
+        with self._lock:
+            if self._collection is not None and not self._collection.done.is_set():
+                self._finish(self._collection, "failed")  # a newer request supersedes it
+            self._collection = collection
+        finished = collection.done.wait(timeout)
+        status = collection.status if finished else "timeout"
+        with self._lock:
+            if self._collection is collection:
+                self._collection = None
+        return self._reply(collection, status or "timeout")
+
+    def _parse_collect(self, payload: Payload) -> tuple[Collection, float]:
+        request = protocol.loads_object(protocol.VISION_COLLECT, payload)
+        request_id, count, timeout = (
+            request.get("request_id", 0),
+            request.get("count"),
+            request.get("timeout_s"),
+        )
+        if not isinstance(request_id, int) or not isinstance(count, int) or not 1 <= count <= MAX_VIEWS:
+            raise ProtocolError("malformed", f"{protocol.VISION_COLLECT}: count must be 1..{MAX_VIEWS}")
+        if (
+            isinstance(timeout, bool)
+            or not isinstance(timeout, int | float)
+            or not 0 < timeout <= MAX_TIMEOUT_S
+        ):
+            raise ProtocolError(
+                "malformed", f"{protocol.VISION_COLLECT}: timeout_s must be in (0, {MAX_TIMEOUT_S}]"
+            )
+        track = request.get("track_id")
+        try:
+            track_id = None if track is None else int(track)
+        except (TypeError, ValueError):
+            raise ProtocolError("malformed", f"{protocol.VISION_COLLECT}: bad track_id {track!r}") from None
+        return Collection(request_id, count, track_id, preview=bool(request.get("preview"))), float(timeout)
+
+    def _reply(self, collection: Collection, status: str) -> dict[str, Any]:
+        views = collection.views[: collection.needed]
+        features = self.features(views) if views else None
+        return {
+            "request_id": collection.request_id,
+            "status": status,
+            "track_id": None if collection.track_id is None else str(collection.track_id),
+            "views": len(views),
+            "message": "",
+            "backbone": self.backbone,
+            "features": None if features is None else protocol.encode_array(features),
+            "preview": preview_png(views) if collection.preview and views else None,
+        }
+
+    def features(self, views: list[View]) -> npt.NDArray[np.float32]:
+        return self.extractor([FeatureInput.from_view(v) for v in views])
+
+    def _on_cancel(self, payload: Payload) -> None:
+        request = protocol.loads_object(protocol.VISION_CANCEL, payload)
+        with self._lock:
+            collection = self._collection
+        if collection is not None and collection.request_id == request.get("request_id"):
+            self._finish(collection, "failed")
+
+
+def preview_png(views: list[View], count: int = 8, side: int = 64) -> str:
+    """Up to ``count`` of the colour crops side by side, as base64 PNG (for summaries, not for learning)."""
+    picked = [views[i] for i in np.linspace(0, len(views) - 1, min(count, len(views))).astype(int)]
+    strip = Image.new("RGB", (side * len(picked), side))
+    for i, view in enumerate(picked):
+        strip.paste(Image.fromarray(view.color).resize((side, side)), (i * side, 0))
+    out = io.BytesIO()
+    strip.save(out, format="PNG")
+    return base64.b64encode(out.getvalue()).decode()
+
+
+def objects_message(result: FrameResult, frame_id: str) -> dict[str, Any]:
+    """The ``vision/objects`` payload of one processed frame (see docs/PROTOCOL.md)."""
+    plane = None
+    if result.plane is not None:
+        plane = {
+            "coefficients": [float(c) for c in result.plane.coefficients],
+            "inliers": result.plane.inliers,
+        }
+    return {
+        "stamp": result.stamp,
+        "frame_id": frame_id,
+        "status": result.status.value,
+        "plane": plane,
+        "focus": result.focus_id,
+        "objects": [
+            {
+                "track_id": o.track_id,
+                "bbox": list(o.bbox),
+                "centroid": [float(c) for c in o.centroid],
+                "points": o.point_count,
+                "flags": list(o.flags),
+                "mask": protocol.encode_mask(o.mask),
+            }
+            for o in result.objects
+        ],
+    }

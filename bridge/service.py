@@ -1,0 +1,96 @@
+"""The service's node set: one typed config, and a factory per node name (``serve --nodes``).
+
+The same factories build every deployment: all nodes in one process (``chat``, ``demo``), any subset
+per process (``serve --nodes``), or the robot's nodes under a scripted-dialogue runner.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import zenoh
+
+from bridge.node import Node
+from bridge.paths import state_dir
+
+if TYPE_CHECKING:
+    from nlu import NLUConfig
+
+NodeFactory = Callable[[zenoh.Session, str], Node]
+
+
+@dataclass
+class ServiceConfig:
+    scene: str = "synthetic:empty"  # what the camera node shows
+    rate_hz: float = 15.0
+    memory: Path = field(default_factory=lambda: state_dir() / "memory.sqlite")
+    nlu: NLUConfig = field(default_factory=lambda: _nlu_config("rasa"))
+    features: str = "default"
+    similarity: bool = (
+        True  # word-embedding label similarity in the dialogue ("is a cup the same as the mug?")
+    )
+
+
+def _nlu_config(backend: str) -> NLUConfig:
+    from nlu import NLUConfig  # imported when needed: loading spaCy takes seconds
+
+    return NLUConfig(backend=backend)
+
+
+def _camera(config: ServiceConfig) -> NodeFactory:
+    from bridge.nodes.camera import CameraNode
+
+    return lambda session, robot: CameraNode(session, robot, scene=config.scene, rate_hz=config.rate_hz)
+
+
+def _vision(config: ServiceConfig) -> NodeFactory:
+    from bridge.nodes.vision import VisionNode
+
+    return lambda session, robot: VisionNode(session, robot, features=config.features)
+
+
+def _memory(config: ServiceConfig) -> NodeFactory:
+    from bridge.nodes.memory import MemoryNode
+
+    return lambda session, robot: MemoryNode(session, robot, path=config.memory)
+
+
+def _nlu(config: ServiceConfig) -> NodeFactory:
+    from bridge.nodes.nlu import NLUNode
+
+    return lambda session, robot: NLUNode(session, robot, config=config.nlu)
+
+
+def _dialogue(config: ServiceConfig) -> NodeFactory:
+    from bridge.nodes.dialogue import DialogueNode
+    from dialogue.similarity import EmbeddingSimilarity
+
+    similarity = EmbeddingSimilarity() if config.similarity else None
+    return lambda session, robot: DialogueNode(session, robot, similarity=similarity)
+
+
+def _echo(config: ServiceConfig) -> NodeFactory:
+    from bridge.nodes.echo import EchoNode
+
+    return EchoNode
+
+
+FACTORIES: dict[str, Callable[[ServiceConfig], NodeFactory]] = {
+    "camera": _camera,
+    "vision": _vision,
+    "memory": _memory,
+    "nlu": _nlu,
+    "dialogue": _dialogue,
+    "echo": _echo,
+}
+ALL = ("camera", "vision", "memory", "nlu", "dialogue")
+
+
+def factories(names: list[str], config: ServiceConfig) -> list[NodeFactory]:
+    unknown = [n for n in names if n not in FACTORIES]
+    if unknown:
+        raise ValueError(f"unknown node(s) {', '.join(unknown)}; known: {', '.join(FACTORIES)}")
+    return [FACTORIES[name](config) for name in names]

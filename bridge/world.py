@@ -1,0 +1,235 @@
+"""Scripted dialogues against the real components: the robot's nodes on Zenoh, the manager as a client.
+
+``RobotService`` runs the camera, vision, NLU and memory nodes on one Zenoh session (listening on a
+loopback port) and talks to them from a second, client session — the same key expressions and the
+same node code as a deployment across machines. It is long-lived: spaCy, the NLU model and the
+feature backbone load once for a whole run of scripts, and each script gets a fresh memory file.
+``ScriptedWorld`` is the checker's ``ScriptWorld`` for one script: it teaches the script's
+``knowledge:`` through the real path (camera → vision → features → memory) and gives the manager the
+Zenoh ports of bridge.ports.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import logging
+import socket
+import tempfile
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+from bridge import protocol
+from bridge.config import ZenohSettings
+from bridge.node import Node, wait_alive
+from bridge.nodes.memory import MemoryNode
+from bridge.ports import (
+    Client,
+    CollectedViews,
+    Timeouts,
+    ZenohMemory,
+    ZenohPerception,
+    ZenohSpeech,
+    ZenohStateListener,
+    ZenohUnderstanding,
+)
+from bridge.service import ServiceConfig, factories
+from dialogue.checker import ScriptWorld
+from dialogue.machine import DialogueManager
+from dialogue.ports import LabelSimilarity, PortError, Ports
+from dialogue.script import CameraSource, Script, ScriptError, label_of
+from gwr.config import LearnerConfig
+
+log = logging.getLogger(__name__)
+ROBOT = "scripted"
+WORLD_SETTINGS = frozenset({"open_set", "similarity", "showing_frames"})
+STARTUP_TIMEOUT_S = 120.0
+SCENE_TIMEOUT_S = 20.0
+SCENE_FRAMES = 3
+
+
+@dataclass(frozen=True)
+class TeachingConfig:
+    views: int = 30  # the paper's number of views per showing
+    timeout_s: float = 60.0
+
+
+class RobotService:
+    """The robot's nodes in this process, reachable over Zenoh; one instance serves many scripts."""
+
+    def __init__(self, config: ServiceConfig, teaching: TeachingConfig | None = None) -> None:
+        self.config = config
+        self.teaching = teaching or TeachingConfig()
+        endpoint = f"tcp/127.0.0.1:{_free_port()}"
+        self.robot_session = zenoh.open(ZenohSettings(listen=[endpoint], robot=ROBOT).to_zenoh())
+        self.client = zenoh.open(ZenohSettings(listen=[], connect=[endpoint], robot=ROBOT).to_zenoh())
+        self.nodes: list[Node] = []
+        self._memory: MemoryNode | None = None
+        self._tmp = tempfile.TemporaryDirectory(prefix="apprentice-dialogues-")
+        self._taught: dict[str, CollectedViews] = {}
+        self._memories = 0
+        try:
+            for factory in factories(["camera", "vision", "nlu"], config):
+                node = factory(self.robot_session, ROBOT)
+                node.start()
+                self.nodes.append(node)
+            for component in ("camera", "vision", "nlu"):
+                if not wait_alive(self.client, ROBOT, component, STARTUP_TIMEOUT_S):
+                    raise RuntimeError(f"the {component} node did not come up")
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def backbone(self) -> str:
+        from bridge.nodes.vision import VisionNode
+
+        return next(n for n in self.nodes if isinstance(n, VisionNode)).backbone
+
+    def fresh_memory(self, learner: LearnerConfig | None = None) -> Path:
+        """Replace the memory node by one on a new, empty file."""
+        if self._memory is not None:
+            self._memory.close()
+        self._memories += 1
+        path = Path(self._tmp.name) / f"memory-{self._memories}.sqlite"
+        self._memory = MemoryNode(self.robot_session, ROBOT, path=path, config=learner)
+        self._memory.start()
+        if not wait_alive(self.client, ROBOT, "memory", STARTUP_TIMEOUT_S):
+            raise RuntimeError("the memory node did not come up")
+        return path
+
+    def show(self, scene: str) -> None:
+        """Switch what the camera sees (raises PortError for a scene it cannot open)."""
+        Client(self.client, ROBOT, "camera").ask(protocol.CAMERA_SCENE, {"scene": scene}, timeout=120.0)
+
+    def teach(self, label: str, scene: str) -> int:
+        """Teach ``label`` from one showing of ``scene`` through camera → vision → memory."""
+        self.show(scene)
+        vision = Client(self.client, ROBOT, "vision")
+        payload = {"request_id": 0, "count": self.teaching.views, "timeout_s": self.teaching.timeout_s}
+        reply = vision.ask(protocol.VISION_COLLECT, payload, self.teaching.timeout_s + 10.0)
+        if reply["features"] is None:
+            raise PortError("vision", f"no views of {scene} to teach {label!r} ({reply['status']})")
+        features = protocol.decode_array(reply["features"], "features", ndim=2)
+        ZenohMemory(self.client, ROBOT, Timeouts()).learn(
+            label, [CollectedViews(features, reply["backbone"])]
+        )
+        return len(features)
+
+    def close(self) -> None:
+        if self._memory is not None:
+            self._memory.close()
+        for node in reversed(self.nodes):
+            node.close()
+        self.nodes.clear()
+        self.client.close()
+        self.robot_session.close()
+        self._tmp.cleanup()
+
+
+class ScriptedWorld:
+    """One script's view of the robot service (the checker's ScriptWorld)."""
+
+    synchronous = False
+
+    def __init__(self, service: RobotService, script: Script, similarity: LabelSimilarity | None) -> None:
+        settings = script.world_settings
+        unknown = sorted(set(settings) - WORLD_SETTINGS)
+        if unknown:
+            raise ScriptError(f"{script.path} ({script.name}): unknown world setting(s) {unknown}")
+        self.service = service
+        self.similarity = similarity if settings.get("similarity", True) else None
+        learner = LearnerConfig()
+        if settings.get("open_set") is False:
+            learner = dataclasses.replace(learner, unknown_threshold=float("inf"))
+        service.fresh_memory(learner)
+        for item in script.knowledge:
+            service.teach(label_of(item.label), _scene(item.source))
+        service.show(_scene(script.camera))
+        self._shown = time.time()
+        client, timeouts = service.client, Timeouts()
+        self.perception = ZenohPerception(client, ROBOT, timeouts)
+        self._ports = Ports(
+            understanding=ZenohUnderstanding(client, ROBOT, timeouts),
+            perception=self.perception,
+            memory=ZenohMemory(client, ROBOT, timeouts),
+            speech=ZenohSpeech(client.declare_publisher(protocol.key(ROBOT, protocol.SPEECH_OUT)), time.time),
+            listener=ZenohStateListener(
+                client.declare_publisher(protocol.key(ROBOT, protocol.DIALOGUE_STATE))
+            ),
+            similarity=self.similarity,
+        )
+        self._subscribers: list[Any] = []
+
+    def ports(self) -> Ports:
+        return self._ports
+
+    def attach(self, manager: DialogueManager) -> None:
+        self.perception.on_progress = manager.on_views_progress
+        self.perception.on_collected = manager.on_views_collected
+        self.perception.on_scene = manager.on_scene
+        client = self.service.client
+        self._subscribers = [
+            client.declare_subscriber(
+                protocol.key(ROBOT, protocol.VISION_OBJECTS),
+                lambda s: self.perception.update_scene(json.loads(s.payload.to_bytes())),
+            ),
+            client.declare_subscriber(
+                protocol.key(ROBOT, protocol.VISION_PROGRESS),
+                lambda s: self.perception.progress(json.loads(s.payload.to_bytes())),
+            ),
+        ]
+        self._wait_for_scene(self._shown)
+
+    def show(self, camera: CameraSource) -> None:
+        self.service.show(_scene(camera))
+        self._wait_for_scene(time.time())
+
+    def _wait_for_scene(self, after: float) -> None:
+        """Until vision has processed a few frames of the new scene (tracks need them to settle)."""
+        for _ in range(SCENE_FRAMES):
+            if not self.perception.wait_for_frame(after, SCENE_TIMEOUT_S):
+                log.warning("vision processed no frame of the new scene within %.0f s", SCENE_TIMEOUT_S)
+                return
+            after = self.perception.last_stamp
+
+    def close(self) -> None:
+        for subscriber in self._subscribers:
+            subscriber.undeclare()
+        self._subscribers.clear()
+
+
+def world_factory(service: RobotService, similarity: LabelSimilarity | None) -> Any:
+    def make(script: Script) -> ScriptWorld:
+        return ScriptedWorld(service, script, similarity)
+
+    return make
+
+
+def _scene(source: CameraSource) -> str:
+    if source.kind == "synthetic" and source.empty:
+        return "synthetic:empty"
+    return str(source)
+
+
+@contextlib.contextmanager
+def open_loopback_pair() -> Iterator[tuple[zenoh.Session, zenoh.Session]]:
+    """Two sessions on loopback: the robot's (listening on a free port) and a client connected to it."""
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    with (
+        zenoh.open(ZenohSettings(listen=[endpoint]).to_zenoh()) as server,
+        zenoh.open(ZenohSettings(listen=[], connect=[endpoint]).to_zenoh()) as client,
+    ):
+        yield server, client
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])

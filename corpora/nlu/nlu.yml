@@ -1,0 +1,430 @@
+# Training data for apprentice's NLU (Rasa NLU training-data format 3.1).
+# Written by hand to cover the many ways people phrase each intent to a teaching robot, including
+# typical speech-recognition slips: no punctuation, lower case, dropped apostrophes, misheard words.
+# Entities are marked inline ([box of cookies](object)); the classifier ignores them, the entity
+# extractor (spaCy dependency rules) is checked against them. corpora/nlu/test.yml is never trained on.
+version: "3.1"
+nlu:
+- intent: recognize
+  examples: |
+    - What is this?
+    - what is this
+    - What's this?
+    - whats this
+    - wat is this
+    - what is that
+    - What is this thing?
+    - what's this object
+    - Do you know what this is?
+    - do you know what this is
+    - Can you tell me what this is?
+    - can you recognize this
+    - Can you recognise this object?
+    - What am I holding?
+    - what am i holding
+    - what do i have in my hand
+    - Tell me what this is
+    - Guess what this is
+    - Any idea what this is?
+    - what would you call this
+    - What do you think this is?
+    - What is the name of this object?
+    - what is this called
+    - what's that thing called
+    - Have a look, what is it?
+    - look at this what is it
+    - identify this object
+    - which object is this
+    - recognize this please
+    - hey what is this one
+    - so what's this
+    - What object am I showing you?
+    - do you recognize what i'm holding
+    - what do you see
+    - what is in my hand
+    - tell me what this object is
+    - what is this item
+
+- intent: request_learn
+  examples: |
+    - This is a [box of cookies](object).
+    - this is a [box of cookies](object)
+    - This is a [mug](object)
+    - this is my [coffee mug](object)
+    - That's a [water bottle](object).
+    - thats a [water bottle](object)
+    - It's a [banana](object)
+    - its a [banana](object)
+    - This is called a [spatula](object)
+    - this one is a [remote control](object)
+    - Here is a [pair of scissors](object)
+    - Learn the [tea kettle](object)
+    - learn this [stapler](object)
+    - Please learn this, it is a [cereal box](object)
+    - Call this a [sponge](object)
+    - call it a [dish brush](object)
+    - You can call this a [can of beans](object)
+    - I want to teach you a [toothbrush](object)
+    - Let me teach you something, this is a [hairbrush](object)
+    - Remember this, it's a [pencil case](object)
+    - remember that this is a [lunch box](object)
+    - The name of this object is [teapot](object)
+    - its name is [flashlight](object)
+    - this object is a [bottle of shampoo](object)
+    - this is a [bag of chips](object) on the kitchen table
+    - This right here is a [tennis ball](object)
+    - this is an [apple](object)
+    - this is a [soda can](object)
+    - this here is the [tv remote](object)
+    - learn the word [calculator](object) for this
+    - this thing is a [roll of tape](object)
+    - This is what we call a [whisk](object).
+    - ok so this is a [jar of honey](object)
+    - I am holding a [candle](object)
+    - i'm showing you a [glue stick](object)
+    - this is a [paint can](object)
+    - learn this as a [wooden spoon](object)
+    - these are [headphones](object)
+    - This is [laundry detergent](object).
+    - It is a [hammer](object).
+    - it is a [key ring](object)
+    - here's a [sock](object)
+    - here is my [wallet](object)
+    - i am holding a [pair of gloves](object)
+    - I'm holding my [car keys](object)
+    - look this is a [lamp](object)
+    - so this one is called a [colander](object)
+    - we call this a [rolling pin](object)
+    - that one is a [toy car](object)
+    - learn the [blender](object)
+    - please learn the [toaster](object)
+    - learn this [mixing bowl](object)
+    - Learn this one, it's a [board game](object)
+    - can you learn the [umbrella](object)
+
+- intent: confirm
+  examples: |
+    - yes
+    - Yes.
+    - yeah
+    - yep
+    - yup
+    - Correct.
+    - that's correct
+    - thats right
+    - That's right!
+    - right
+    - exactly
+    - sure
+    - of course
+    - absolutely
+    - affirmative
+    - you got it
+    - indeed
+    - yes it is
+    - yes that's it
+    - Yes, it's a [mug](object)
+    - yes it is a [box of cookies](object)
+    - ok
+    - okay
+    - that is true
+    - spot on
+    - you are right
+    - you're right
+    - well done that's right
+    - yes please
+    - Yes, that's a [water bottle](object)
+    - perfect
+    - uh huh
+    - correct it is a [stapler](object)
+
+- intent: reject
+  examples: |
+    - no
+    - No.
+    - nope
+    - nah
+    - wrong
+    - That's wrong.
+    - thats not right
+    - that is not correct
+    - No, that's not it.
+    - incorrect
+    - not really
+    - not at all
+    - you are wrong
+    - you're wrong
+    - No, it's [laundry detergent](object)
+    - no its a [tea kettle](object)
+    - No, this is a [box of cookies](object)
+    - no it's not a cup it's a [bowl](object)
+    - Wrong, it is a [sponge](object)
+    - nope that's a [remote control](object)
+    - No, it's called a [spatula](object)
+    - no that is a [can of soup](object)
+    - negative
+    - no way
+    - that's not what it is
+    - not quite
+    - No, I said it's a [cutting board](object)
+    - no no no
+    - absolutely not
+    - No, actually it's a [pepper grinder](object)
+    - you misheard me
+    - not a cup
+    - nah it's a [knife](object)
+    - no that's a [notebook](object)
+    - No it is a [pan](object)
+    - no, that is a [bowl of fruit](object)
+    - no this one is a [towel](object)
+    - nah this is a [plant pot](object)
+    - no that is a [cushion](object)
+    - nope it is a [soap dish](object)
+    - No. This is a [baking tray](object).
+    - no no it's a [kitchen timer](object)
+
+- intent: forget
+  examples: |
+    - Forget the [stapler](object)
+    - forget the [mug](object)
+    - Please forget the [coffee mug](object).
+    - forget about the [box of cookies](object)
+    - Delete the [water bottle](object)
+    - delete [banana](object) from your memory
+    - Remove the [sponge](object) from memory
+    - remove the [tea kettle](object)
+    - Erase the [spatula](object)
+    - erase what you know about the [scissors](object)
+    - unlearn the [toothbrush](object)
+    - Forget what a [hairbrush](object) is
+    - I want you to forget the [pencil case](object)
+    - forget this object
+    - forget this one
+    - Forget everything about the [lunch box](object).
+    - forget [teapot](object)
+    - stop remembering the [flashlight](object)
+    - Please delete the [cereal box](object)
+    - can you forget the [remote control](object)
+    - drop the [tennis ball](object) from your memory
+    - wipe the [apple](object) from your memory
+    - you should forget the [candle](object)
+    - please unlearn [glue stick](object)
+    - forget that one
+    - Could you forget about the [bag of chips](object)?
+    - get rid of the [whisk](object) in your memory
+    - forgot the [calculator](object)
+    - forget the thing i just showed you
+    - unlearn the [key ring](object)
+    - please unlearn the [wallet](object)
+    - unlearn the [blender](object)
+    - unlearn [toaster](object)
+    - Please forget the [umbrella](object)
+
+- intent: list_known
+  examples: |
+    - What objects do you know?
+    - what objects do you know
+    - What do you know?
+    - what things do you know
+    - Which objects have you learned?
+    - which objects have you learnt
+    - what have you learned so far
+    - List the objects you know
+    - list everything you know
+    - Tell me what you know
+    - What can you recognize?
+    - what can you recognise
+    - show me what you have learned
+    - How many objects do you know?
+    - how many things have you learned
+    - what's in your memory
+    - whats in your memory
+    - What objects are in your memory?
+    - name the objects you know
+    - what did i teach you
+    - What have I taught you so far?
+    - do you know any objects
+    - list known objects
+    - which things can you identify
+    - tell me all the objects you've learned
+    - what objects do you remember
+    - which items do you know about
+    - give me a list of what you know
+
+- intent: greet
+  examples: |
+    - hello
+    - Hello!
+    - hi
+    - Hi there
+    - hey
+    - hey robot
+    - Hey there!
+    - good morning
+    - Good morning!
+    - good afternoon
+    - good evening
+    - hello robot
+    - hi apprentice
+    - hiya
+    - howdy
+    - greetings
+    - yo
+    - Hello, how are you?
+    - hi how are you
+    - hey how's it going
+    - nice to meet you
+    - hello there
+    - morning
+    - hi again
+    - hello is anyone there
+    - hey buddy
+    - good day
+    - hallo
+
+- intent: goodbye
+  examples: |
+    - bye
+    - Bye!
+    - goodbye
+    - Goodbye.
+    - bye bye
+    - see you
+    - see you later
+    - See you soon!
+    - good night
+    - Good night.
+    - that's all for today
+    - thats all for now
+    - I'm done for today
+    - i am leaving now
+    - talk to you later
+    - catch you later
+    - farewell
+    - have a nice day
+    - later
+    - so long
+    - I have to go
+    - gotta go bye
+    - we're done, goodbye
+    - see ya
+    - take care
+    - thanks bye
+    - bye for now
+    - good bye robot
+
+- intent: cancel
+  examples: |
+    - stop
+    - Stop!
+    - never mind
+    - nevermind
+    - cancel
+    - Cancel that.
+    - cancel it
+    - forget that, never mind
+    - abort
+    - Stop learning.
+    - stop what you are doing
+    - stop it
+    - don't do that
+    - dont learn that
+    - hold on stop
+    - wait stop
+    - let's not do this
+    - scratch that
+    - undo that
+    - quit
+    - I changed my mind
+    - i changed my mind
+    - leave it
+    - don't bother
+    - that's enough stop
+    - cancel the learning
+    - please stop now
+    - halt
+    - skip this one
+
+- intent: help
+  examples: |
+    - help
+    - Help!
+    - what can you do
+    - What can you do?
+    - How do I use you?
+    - how does this work
+    - how do i teach you something
+    - How do I teach you a new object?
+    - what are you able to do
+    - what should i say
+    - What can I say to you?
+    - i need help
+    - can you help me
+    - Help me please
+    - what are your commands
+    - explain how this works
+    - how do you work
+    - what do i do now
+    - I don't know what to do
+    - i'm confused
+    - what are my options
+    - show me the instructions
+    - how can i show you things
+    - how do i make you recognize something
+    - what kind of things can you do
+    - tell me how to use you
+    - can you explain what you do
+    - i dont understand how this works
+
+- intent: out_of_scope
+  examples: |
+    - what's the weather like today
+    - What time is it?
+    - tell me a joke
+    - Play some music.
+    - who won the football game
+    - what is the capital of France
+    - order me a pizza
+    - turn on the lights
+    - how old are you
+    - do you like ice cream
+    - set an alarm for seven
+    - what is two plus two
+    - I'm hungry
+    - call my mom
+    - what's your favourite colour
+    - can you drive a car
+    - the stock market is down
+    - sing me a song
+    - who is the president
+    - book a flight to London
+    - how tall is the eiffel tower
+    - I had a long day at work
+    - read me the news
+    - are you a human
+    - what's for dinner
+    - translate hello into spanish
+    - my cat is sleeping
+    - how much does a car cost
+    - send an email to john
+    - blah blah blah
+    - asdf jkl
+    - the the the
+    - um uh hmm
+    - what is the meaning of life
+    - it is raining outside
+    - what's the date today
+    - how hot is it outside
+    - tell me something funny
+    - what's the score
+    - do you have feelings
+    - i love pizza
+    - where do you live
+    - turn the volume up
+    - dance for me
+    - when is christmas
+    - i want to sleep
+    - zxcv bnm
+    - lorem ipsum dolor
+    - what is the speed of light
+    - walk the dog

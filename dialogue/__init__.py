@@ -1,0 +1,1 @@
+"""The dialogue manager: states, templates and scripted dialogues (plain library, no transport)."""

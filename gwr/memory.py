@@ -1,0 +1,621 @@
+"""The perceptual memory: learned networks persisted in SQLite (standard library, WAL mode).
+
+Layout (schema version 2; version 1 lacked the showing statistics):
+
+* ``meta``: format tag, schema version, backbone id and feature dimension the memory was made with;
+* ``classes``: one row per label (text, episode count, current network version, timestamps);
+* ``aliases``: synonyms, each pointing at a class;
+* ``networks``: one row per class *and version*: firing counters, edges and ages as little-endian
+  arrays (bytes), sample and novelty statistics; the last ``keep_versions`` versions are kept;
+* ``weight_chunks``: the node weights of each network version, split into blobs of at most 64 MB
+  (SQLite refuses blobs above 1 GB, i.e. about 60k nodes of 4096-d).
+
+Every change (a learning episode, forget, alias, rename, merge, import) is one ``BEGIN IMMEDIATE``
+transaction: a crash or kill at any moment leaves the last committed knowledge intact, and the write
+lock plus ``PRAGMA data_version`` keep several processes (the robot service and ``apprentice
+knowledge``) consistent: a memory reloads what another process committed before changing anything.
+
+Export/import uses one portable ``.npz`` (arrays plus a JSON manifest stored as UTF-8 bytes), read with
+``allow_pickle=False``: no pickle anywhere.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import os
+import sqlite3
+import threading
+import time
+import zipfile
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from gwr.config import LearnerConfig
+from gwr.learner import Learner, LearnResult, Recognition
+from gwr.network import GWRNetwork, NetworkState
+
+logger = logging.getLogger(__name__)
+
+FORMAT = "apprentice-perceptual-memory"
+SCHEMA_VERSION = 2
+_CHUNK_BYTES = 1 << 26
+T = TypeVar("T")
+
+_SCHEMA = """
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT);
+CREATE TABLE classes (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    label TEXT NOT NULL UNIQUE,
+    episodes INTEGER NOT NULL,
+    version INTEGER NOT NULL,
+    created REAL NOT NULL,
+    updated REAL NOT NULL
+);
+CREATE TABLE aliases (
+    alias TEXT PRIMARY KEY,
+    class_id INTEGER NOT NULL REFERENCES classes(id) ON DELETE CASCADE
+);
+CREATE TABLE networks (
+    class_id INTEGER NOT NULL REFERENCES classes(id) ON DELETE CASCADE,
+    version INTEGER NOT NULL,
+    created REAL NOT NULL,
+    nodes INTEGER NOT NULL,
+    dim INTEGER NOT NULL,
+    habituation BLOB NOT NULL,
+    edges BLOB NOT NULL,
+    ages BLOB NOT NULL,
+    samples INTEGER NOT NULL,
+    novelty_count INTEGER NOT NULL,
+    novelty_sum REAL NOT NULL,
+    novelty_sq_sum REAL NOT NULL,
+    showing_count INTEGER NOT NULL,
+    showing_sum REAL NOT NULL,
+    PRIMARY KEY (class_id, version)
+);
+CREATE TABLE weight_chunks (
+    class_id INTEGER NOT NULL,
+    version INTEGER NOT NULL,
+    chunk INTEGER NOT NULL,
+    data BLOB NOT NULL,
+    PRIMARY KEY (class_id, version, chunk),
+    FOREIGN KEY (class_id, version) REFERENCES networks(class_id, version) ON DELETE CASCADE
+);
+"""
+
+
+class PerceptualMemoryError(Exception):
+    """Base of the perceptual memory's errors."""
+
+
+class CorruptMemoryError(PerceptualMemoryError):
+    """The file is not a readable apprentice memory (or export), or its contents are inconsistent."""
+
+
+class BackboneMismatchError(PerceptualMemoryError):
+    """The memory was made with another feature backbone (or dimension) than the one in use."""
+
+    def __init__(self, stored: str, stored_dim: int | None, wanted: str, wanted_dim: int | None) -> None:
+        super().__init__(
+            f"this memory was learned with backbone {stored!r} ({stored_dim}-d features) but the "
+            f"current backbone is {wanted!r} ({wanted_dim}-d): its knowledge cannot be used; "
+            "use the same backbone, or a new memory file"
+        )
+        self.stored, self.wanted = stored, wanted
+
+
+class MemoryNotFoundError(PerceptualMemoryError):
+    """No memory exists at the path and creating one was not asked for."""
+
+
+@dataclass(frozen=True)
+class StoredLabel:
+    """A class as the memory lists it."""
+
+    label: str
+    aliases: tuple[str, ...]
+    nodes: int
+    views: int
+    episodes: int
+    version: int
+    created: float
+    updated: float
+
+
+def _is_corruption(error: sqlite3.Error) -> bool:
+    name = getattr(error, "sqlite_errorname", "")
+    return name in {"SQLITE_CORRUPT", "SQLITE_NOTADB"} or "malformed" in str(error)
+
+
+def _translate(path: Path, error: sqlite3.Error) -> PerceptualMemoryError:
+    if _is_corruption(error):
+        return CorruptMemoryError(f"{path} is corrupt or not an apprentice memory: {error}")
+    return PerceptualMemoryError(f"cannot use the memory at {path}: {error}")
+
+
+class PerceptualMemory:
+    """A learner whose every change is persisted, atomically, in one SQLite file.
+
+    ``backbone`` and ``dim`` identify the features (``None`` to accept whatever the file says, e.g. for
+    listing); learning needs both. ``create=False`` refuses to make a new file.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        backbone: str | None = None,
+        dim: int | None = None,
+        config: LearnerConfig | None = None,
+        create: bool = True,
+        keep_versions: int = 2,
+    ) -> None:
+        self.path = Path(path)
+        self.config = config or LearnerConfig()
+        if keep_versions < 1:
+            raise ValueError("keep_versions must be at least 1")
+        self.keep_versions = keep_versions
+        if not create and not self.path.exists():
+            raise MemoryNotFoundError(f"no perceptual memory at {self.path}")
+        self._named_backbone = backbone is not None
+        self._lock = threading.RLock()  # one connection shared by the caller's threads: one user at a time
+        self._db = self._guard(lambda: self._connect())
+        try:
+            self.backbone, self.dim = self._guard(lambda: self._check_meta(backbone, dim))
+            self.learner = Learner(self.config, self.dim)
+            self._ids: dict[str, int] = {}
+            self._guard(self._load)
+        except BaseException:
+            self._db.close()
+            raise
+
+    # ---------------------------------------------------------- plumbing
+
+    def _guard(self, action: Callable[[], T]) -> T:
+        try:
+            return action()
+        except sqlite3.Error as error:
+            raise _translate(self.path, error) from error
+
+    def _connect(self) -> sqlite3.Connection:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None, check_same_thread=False)
+        try:
+            db.execute("PRAGMA foreign_keys = ON")
+            db.execute("PRAGMA journal_mode = WAL").fetchone()
+            db.execute("PRAGMA synchronous = FULL")
+            check = db.execute("PRAGMA quick_check").fetchone()
+            if check is None or check[0] != "ok":
+                raise CorruptMemoryError(f"{self.path} failed SQLite's integrity check: {check}")
+        except BaseException:
+            db.close()
+            raise
+        return db
+
+    def close(self) -> None:
+        self._db.close()
+
+    def __enter__(self) -> PerceptualMemory:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @contextlib.contextmanager
+    def _transaction(self) -> Iterator[sqlite3.Connection]:
+        """One atomic change; on any failure the learner is reloaded from the last commit."""
+        with self._lock:
+            try:
+                self._db.execute("BEGIN IMMEDIATE")
+            except sqlite3.Error as error:
+                raise _translate(self.path, error) from error
+            try:
+                self._reload_if_changed()
+                yield self._db
+                self._db.execute("COMMIT")
+                self._version_seen = self._data_version()
+            except BaseException as error:
+                with contextlib.suppress(sqlite3.Error):
+                    self._db.execute("ROLLBACK")
+                with contextlib.suppress(sqlite3.Error, PerceptualMemoryError):
+                    self._load()
+                if isinstance(error, sqlite3.Error):
+                    raise _translate(self.path, error) from error
+                raise
+
+    def _refresh(self) -> None:
+        """Before reading: pick up what another process committed."""
+        with self._lock:
+            self._guard(self._reload_if_changed)
+
+    def _data_version(self) -> int:
+        return int(self._db.execute("PRAGMA data_version").fetchone()[0])
+
+    def _reload_if_changed(self) -> None:
+        if self._data_version() != self._version_seen:
+            logger.info("memory %s changed in another process: reloading", self.path)
+            self._load()
+
+    # -------------------------------------------------------------- meta
+
+    def _check_meta(self, backbone: str | None, dim: int | None) -> tuple[str | None, int | None]:
+        tables = {r[0] for r in self._db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if not tables:
+            # Schema and format tag in one transaction: a kill here leaves an empty file, not a half memory.
+            self._db.executescript(
+                f"BEGIN IMMEDIATE;{_SCHEMA}"
+                f"INSERT INTO meta VALUES ('format', '{FORMAT}'), ('schema_version', '{SCHEMA_VERSION}'),"
+                f" ('created', '{_now()}');COMMIT;"
+            )
+            tables = {"meta"}
+        if "meta" not in tables:
+            raise CorruptMemoryError(f"{self.path} is an SQLite file but not an apprentice memory")
+        meta = dict(self._db.execute("SELECT key, value FROM meta").fetchall())
+        if meta.get("format") != FORMAT:
+            raise CorruptMemoryError(f"{self.path} is an SQLite file but not an apprentice memory")
+        if meta.get("schema_version") != str(SCHEMA_VERSION):
+            raise CorruptMemoryError(
+                f"{self.path} was written with memory schema version {meta.get('schema_version')}, this"
+                f" apprentice reads version {SCHEMA_VERSION}: export it with that version or start anew"
+            )
+        stored = meta.get("backbone")
+        stored_dim = int(meta["dim"]) if meta.get("dim") else None
+        if (
+            stored is not None
+            and backbone is not None
+            and (stored != backbone or dim not in (None, stored_dim))
+        ):
+            raise BackboneMismatchError(stored, stored_dim, backbone, dim)
+        if stored is None and backbone is not None:
+            if dim is None:
+                raise ValueError("a backbone id needs its feature dimension")
+            self._write_meta({"backbone": backbone, "dim": str(dim)})
+            return backbone, dim
+        return stored, stored_dim
+
+    def _write_meta(self, values: dict[str, str]) -> None:
+        self._db.execute("BEGIN IMMEDIATE")
+        self._db.executemany("INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)", values.items())
+        self._db.execute("COMMIT")
+
+    # ----------------------------------------------------------- loading
+
+    def _load(self) -> None:
+        """Rebuild the learner from the committed state."""
+        learner = Learner(self.config, self.dim)
+        ids: dict[str, int] = {}
+        rows = self._db.execute(
+            "SELECT c.id, c.label, c.episodes, c.version, n.nodes, n.dim, n.habituation, n.edges, n.ages,"
+            " n.samples, n.novelty_count, n.novelty_sum, n.novelty_sq_sum, n.showing_count, n.showing_sum"
+            " FROM classes c JOIN networks n ON n.class_id = c.id AND n.version = c.version ORDER BY c.id"
+        ).fetchall()
+        aliases: dict[int, list[str]] = {}
+        for alias, class_id in self._db.execute("SELECT alias, class_id FROM aliases"):
+            aliases.setdefault(class_id, []).append(alias)
+        for row in rows:
+            class_id, label = row[0], row[1]
+            network = self._network_from_row(row)
+            learner.restore(label, network, int(row[2]), tuple(aliases.get(class_id, ())))
+            ids[label] = class_id
+        if len(learner) != self._db.execute("SELECT COUNT(*) FROM classes").fetchone()[0]:
+            raise CorruptMemoryError(f"{self.path}: a class has lost its current network version")
+        self.learner, self._ids = learner, ids
+        self._version_seen = self._data_version()
+
+    def _network_from_row(self, row: tuple[Any, ...]) -> GWRNetwork:
+        class_id, label, _, version, nodes, dim = row[:6]
+        chunks = self._db.execute(
+            "SELECT data FROM weight_chunks WHERE class_id = ? AND version = ? ORDER BY chunk",
+            (class_id, version),
+        ).fetchall()
+        try:
+            weights = _from_bytes(b"".join(c[0] for c in chunks), "<f4", (nodes, dim))
+            state = NetworkState(
+                weights=weights,
+                habituation=_from_bytes(row[6], "<f4", (nodes,)),
+                edges=_from_bytes(row[7], "<i4", (-1, 2)),
+                ages=_from_bytes(row[8], "<i4", (-1,)),
+                samples=int(row[9]),
+                novelty_count=int(row[10]),
+                novelty_sum=float(row[11]),
+                novelty_sq_sum=float(row[12]),
+                showing_count=int(row[13]),
+                showing_sum=float(row[14]),
+            )
+            return GWRNetwork.from_state(state, self.config.gwr)
+        except ValueError as error:
+            raise CorruptMemoryError(f"{self.path}: the network of {label!r} is damaged: {error}") from error
+
+    # ------------------------------------------------------------ writing
+
+    def _write_network(self, db: sqlite3.Connection, label: str) -> None:
+        """Store the learner's current network of ``label`` as a new version of its class row."""
+        network = self.learner.network(label)
+        episodes = self.learner.episodes(label)
+        now = time.time()
+        class_id = self._ids.get(label)
+        if class_id is None:
+            cursor = db.execute(
+                "INSERT INTO classes (label, episodes, version, created, updated) VALUES (?, ?, 1, ?, ?)",
+                (label, episodes, now, now),
+            )
+            class_id = int(cursor.lastrowid or 0)
+            self._ids[label] = class_id
+            version = 1
+        else:
+            version = db.execute("SELECT version FROM classes WHERE id = ?", (class_id,)).fetchone()[0] + 1
+            db.execute(
+                "UPDATE classes SET label = ?, episodes = ?, version = ?, updated = ? WHERE id = ?",
+                (label, episodes, version, now, class_id),
+            )
+        state = network.state()
+        db.execute(
+            "INSERT INTO networks VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (
+                class_id, version, now, network.n_nodes, network.dim,
+                state.habituation.astype("<f4").tobytes(), state.edges.astype("<i4").tobytes(),
+                state.ages.astype("<i4").tobytes(), state.samples, state.novelty_count,
+                state.novelty_sum, state.novelty_sq_sum, state.showing_count, state.showing_sum,
+            ),
+        )  # fmt: skip
+        weights = state.weights.astype("<f4")
+        rows = max(1, _CHUNK_BYTES // max(1, weights.shape[1] * 4))
+        db.executemany(
+            "INSERT INTO weight_chunks VALUES (?, ?, ?, ?)",
+            (
+                (class_id, version, i, weights[start : start + rows].tobytes())
+                for i, start in enumerate(range(0, weights.shape[0], rows))
+            ),
+        )
+        db.execute(
+            "DELETE FROM networks WHERE class_id = ? AND version <= ?",
+            (class_id, version - self.keep_versions),
+        )
+
+    def _sync_names(self, db: sqlite3.Connection) -> None:
+        """Bring class labels, deletions and aliases in line with the learner."""
+        current = set(self.learner)
+        gone = [cid for label, cid in self._ids.items() if label not in current]
+        db.executemany("DELETE FROM classes WHERE id = ?", ((cid,) for cid in gone))
+        self._ids = {label: cid for label, cid in self._ids.items() if label in current}
+        db.execute("DELETE FROM aliases")
+        db.executemany(
+            "INSERT INTO aliases (alias, class_id) VALUES (?, ?)",
+            (
+                (alias, self._ids[label])
+                for alias, label in self.learner.aliases().items()
+                if label in self._ids
+            ),
+        )
+
+    # --------------------------------------------------------- operations
+
+    def learn(self, label: str, features: ArrayLike) -> LearnResult:
+        """Learn one showing and commit it as one transaction (all of it or, after a crash, none)."""
+        self._require_backbone()
+        self.learner.prepare(features)  # bad input fails here, before any lock or state change
+        with self._transaction() as db:
+            result = self.learner.learn(label, features)
+            self._write_network(db, result.label)
+            self._sync_names(db)
+        return result
+
+    def absorb(self, label: str, network: GWRNetwork, episodes: int = 1) -> str:
+        """Add a network learned elsewhere (e.g. by an evaluation run) to ``label``, in one transaction."""
+        self._require_backbone()
+        if network.dim != self.dim:
+            raise ValueError(f"network has {network.dim} dimensions, this memory uses {self.dim}")
+        with self._transaction() as db:
+            key = self.learner.absorb(label, network, episodes)
+            self._write_network(db, key)
+            self._sync_names(db)
+        return key
+
+    def recognize(self, features: ArrayLike) -> Recognition:
+        """Recognise a showing with the committed knowledge (reloaded if another process changed it)."""
+        with self._lock:
+            self._refresh()
+            return self.learner.recognize(features)
+
+    def forget(self, label: str) -> str:
+        with self._transaction() as db:
+            key = self.learner.forget(label)
+            self._sync_names(db)
+        return key
+
+    def alias(self, alias: str, label: str) -> str:
+        with self._transaction() as db:
+            key = self.learner.alias(alias, label)
+            self._sync_names(db)
+        return key
+
+    def rename(self, label: str, new_label: str) -> str:
+        with self._transaction() as db:
+            old = self.learner.resolve(label)
+            key = self.learner.rename(label, new_label)
+            if old in self._ids and old != key:
+                self._ids[key] = self._ids.pop(old)
+                db.execute(
+                    "UPDATE classes SET label = ?, updated = ? WHERE id = ?",
+                    (key, time.time(), self._ids[key]),
+                )
+            self._sync_names(db)
+        return key
+
+    def merge(self, source: str, target: str) -> str:
+        with self._transaction() as db:
+            key = self.learner.merge(source, target)
+            self._sync_names(db)
+            self._write_network(db, key)
+        return key
+
+    def labels(self) -> list[StoredLabel]:
+        """Every class with aliases, sizes, version and timestamps."""
+        with self._lock:
+            self._refresh()
+            return self._listing()
+
+    def _listing(self) -> list[StoredLabel]:
+        times = {
+            cid: (version, created, updated)
+            for cid, version, created, updated in self._db.execute(
+                "SELECT id, version, created, updated FROM classes"
+            )
+        }
+        listing = []
+        for info in self.learner.labels():
+            version, created, updated = times[self._ids[info.label]]
+            listing.append(
+                StoredLabel(
+                    info.label, info.aliases, info.nodes, info.views, info.episodes, version, created, updated
+                )
+            )
+        return listing
+
+    def _require_backbone(self) -> None:
+        if not self._named_backbone or self.dim is None:
+            raise PerceptualMemoryError(
+                f"{self.path} was opened without naming the backbone: it cannot learn from features"
+            )
+
+    # ------------------------------------------------------ export/import
+
+    def export(self, path: str | os.PathLike[str]) -> int:
+        """Write every class to one portable ``.npz`` (written to a temporary file, then renamed)."""
+        with self._lock:
+            self._refresh()
+            return self._export(Path(path))
+
+    def _export(self, target: Path) -> int:
+        arrays: dict[str, np.ndarray] = {}
+        classes = []
+        for i, info in enumerate(self._listing()):
+            state = self.learner.network(info.label).state()
+            prefix = f"c{i}"
+            arrays[f"{prefix}_weights"] = state.weights
+            arrays[f"{prefix}_habituation"] = state.habituation
+            arrays[f"{prefix}_edges"] = state.edges
+            arrays[f"{prefix}_ages"] = state.ages
+            classes.append(
+                {
+                    "key": prefix, "label": info.label, "aliases": list(info.aliases),
+                    "episodes": info.episodes, "samples": state.samples,
+                    "novelty_count": state.novelty_count, "novelty_sum": state.novelty_sum,
+                    "novelty_sq_sum": state.novelty_sq_sum, "showing_count": state.showing_count,
+                    "showing_sum": state.showing_sum, "created": info.created, "updated": info.updated,
+                }
+            )  # fmt: skip
+        manifest = {
+            "format": FORMAT + "-export", "schema_version": SCHEMA_VERSION,
+            "backbone": self.backbone, "dim": self.dim, "exported": time.time(), "classes": classes,
+        }  # fmt: skip
+        arrays["manifest"] = np.frombuffer(json.dumps(manifest).encode("utf-8"), dtype=np.uint8)
+        temporary = target.with_name(target.name + ".part")
+        with open(temporary, "wb") as handle:
+            np.savez(handle, allow_pickle=False, **arrays)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temporary, target)
+        return len(classes)
+
+    def import_(self, path: str | os.PathLike[str]) -> list[str]:
+        """Add the classes of an export; a label that exists already is merged with the imported one."""
+        manifest, states = read_export(path)
+        backbone, dim = manifest["backbone"], manifest["dim"]
+        if self.backbone is None and backbone is not None:
+            self.backbone, self.dim = self._guard(lambda: self._check_meta(backbone, dim))
+            self.learner.dim = self.dim
+        elif backbone != self.backbone or dim != self.dim:
+            raise BackboneMismatchError(str(backbone), dim, str(self.backbone), self.dim)
+        imported = []
+        with self._transaction() as db:
+            for entry, state in zip(manifest["classes"], states, strict=True):
+                try:
+                    network = GWRNetwork.from_state(state, self.config.gwr)
+                except ValueError as error:
+                    raise CorruptMemoryError(
+                        f"{path}: class {entry['label']!r} is damaged: {error}"
+                    ) from error
+                label = self.learner.absorb(entry["label"], network, int(entry["episodes"]))
+                for alias in entry["aliases"]:
+                    if alias not in self.learner:
+                        self.learner.alias(alias, label)
+                self._write_network(db, label)
+                imported.append(label)
+            self._sync_names(db)
+        return imported
+
+
+def read_export(path: str | os.PathLike[str]) -> tuple[dict[str, Any], list[NetworkState]]:
+    """Read and validate an export file; ``CorruptMemoryError`` when it is not one."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            manifest = json.loads(bytes(data["manifest"]).decode("utf-8"))
+            if manifest.get("format") != FORMAT + "-export":
+                raise CorruptMemoryError(f"{path} is not an apprentice knowledge export")
+            states = [
+                NetworkState(
+                    weights=np.asarray(data[f"{c['key']}_weights"], dtype=np.float32),
+                    habituation=np.asarray(data[f"{c['key']}_habituation"], dtype=np.float32),
+                    edges=np.asarray(data[f"{c['key']}_edges"], dtype=np.int32),
+                    ages=np.asarray(data[f"{c['key']}_ages"], dtype=np.int32),
+                    samples=int(c["samples"]),
+                    novelty_count=int(c["novelty_count"]),
+                    novelty_sum=float(c["novelty_sum"]),
+                    novelty_sq_sum=float(c["novelty_sq_sum"]),
+                    showing_count=int(c["showing_count"]),
+                    showing_sum=float(c["showing_sum"]),
+                )
+                for c in manifest["classes"]
+            ]
+    except CorruptMemoryError:
+        raise
+    except FileNotFoundError:
+        raise
+    except (
+        OSError,
+        EOFError,
+        ValueError,
+        KeyError,
+        TypeError,
+        zipfile.BadZipFile,
+        UnicodeDecodeError,
+    ) as error:
+        raise CorruptMemoryError(f"{path} is not a readable apprentice knowledge export: {error}") from error
+    for c, state in zip(manifest["classes"], states, strict=True):
+        if state.weights.ndim != 2 or (manifest.get("dim") and state.weights.shape[1] != manifest["dim"]):
+            raise CorruptMemoryError(
+                f"{path}: class {c['label']!r} has weights of shape {state.weights.shape}"
+            )
+    return manifest, states
+
+
+def _from_bytes(blob: bytes, dtype: str, shape: tuple[int, ...]) -> np.ndarray:
+    itemsize = np.dtype(dtype).itemsize
+    count = int(np.prod([s for s in shape if s >= 0])) if -1 not in shape else None
+    if len(blob) % itemsize or (count is not None and len(blob) != count * itemsize):
+        raise ValueError(f"a stored array has {len(blob)} bytes, expected shape {shape} of {dtype}")
+    array = np.frombuffer(blob, dtype=dtype)
+    if -1 in shape and array.size % int(np.prod([s for s in shape if s > 0])):
+        raise ValueError(f"a stored array of {array.size} values does not fit shape {shape}")
+    return array.reshape(shape).astype(dtype[1:], copy=True)
+
+
+def _now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+
+
+__all__ = [
+    "BackboneMismatchError",
+    "CorruptMemoryError",
+    "MemoryNotFoundError",
+    "PerceptualMemory",
+    "PerceptualMemoryError",
+    "StoredLabel",
+    "read_export",
+]

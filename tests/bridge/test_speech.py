@@ -1,0 +1,167 @@
+"""Speech I/O without a microphone: espeak-ng speaks to WAV, the live path (VAD, then ASR) transcribes it."""
+
+from __future__ import annotations
+
+import shutil
+import wave
+from pathlib import Path
+
+import pytest
+
+from bridge.speech.asr import SpeechRecognizer, Transcript, transcribe_source_first, transcribe_wav
+from bridge.speech.audio import SAMPLE_RATE, AudioFormatError, WavSource, read_wav, write_wav
+from bridge.speech.evaluation import synthesise_utterance, with_noise_floor, word_errors
+from bridge.speech.grammar import SLOT, Grammar, GrammarError
+from bridge.speech.microphone import MicrophoneSource, MicrophoneUnavailable, input_devices
+from bridge.speech.tts import EspeakSpeaker, SpeechOutputError
+from bridge.speech.vad import utterances
+
+pytestmark = pytest.mark.skipif(
+    shutil.which("espeak-ng") is None or shutil.which("sox") is None, reason="espeak-ng and sox are needed"
+)
+
+
+@pytest.fixture(scope="module")
+def grammar(repo_root_module: Path) -> Grammar:
+    return Grammar.from_nlu(repo_root_module / "corpora" / "nlu" / "nlu.yml", ["pineapple", "hairbrush"])
+
+
+@pytest.fixture(scope="module")
+def repo_root_module() -> Path:
+    return Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def recognizer(grammar: Grammar) -> SpeechRecognizer:
+    return SpeechRecognizer(grammar)
+
+
+def _say(text: str, tmp_path: Path, seed: int = 0) -> Path:
+    return synthesise_utterance(text, tmp_path / "said.wav", seed=seed)
+
+
+# --- grammar ---------------------------------------------------------------------------------------
+
+
+def test_grammar_from_nlu_strips_entity_markup_and_collects_labels(grammar: Grammar) -> None:
+    assert f"this is a {SLOT}" in grammar.sentences
+    assert "what is this" in grammar.sentences
+    assert not any("[" in s or "(object)" in s for s in grammar.sentences)
+    assert {"box of cookies", "mug", "pineapple"} <= set(grammar.labels)
+    assert grammar.accepts("This is a box of cookies.")
+    assert grammar.accepts("this is a pineapple") and not grammar.accepts("this is a")
+    jsgf = grammar.to_jsgf()
+    assert jsgf.startswith("#JSGF V1.0;") and "public <utterance> =" in jsgf
+
+
+def test_grammar_rejects_unusable_input(tmp_path: Path) -> None:
+    with pytest.raises(GrammarError):
+        Grammar.from_nlu(tmp_path / "missing.yml")
+    (tmp_path / "bad.yml").write_text("nlu: [unclosed")
+    with pytest.raises(GrammarError):
+        Grammar.from_nlu(tmp_path / "bad.yml")
+    with pytest.raises(GrammarError, match="no label"):
+        Grammar.build([f"this is a {SLOT}"], [])
+
+
+def test_recognizer_pronounces_compound_labels_and_drops_unknown_words(grammar: Grammar) -> None:
+    restricted = SpeechRecognizer(grammar.with_labels(["zorblax"])).grammar
+    assert "hairbrush" in restricted.labels  # not in CMUdict: pronounced as hair + brush
+    assert "zorblax" not in restricted.labels
+
+
+# --- recognition through the live path ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "said",
+    ["this is my coffee mug", "what am i holding", "yes it is a box of cookies", "do you know what this is"],
+)
+def test_grammar_transcribes_teaching_utterances(
+    recognizer: SpeechRecognizer, tmp_path: Path, said: str
+) -> None:
+    heard = transcribe_source_first(recognizer, _say(said, tmp_path))
+    assert heard.text == said
+    assert heard.search == "grammar"
+    assert 0.5 < heard.confidence <= 1.0
+
+
+def test_grammar_beats_the_default_language_model(grammar: Grammar, tmp_path: Path) -> None:
+    """The issue's example: the general LM mishears it, the grammar does not."""
+    from bridge.speech.asr import AsrConfig
+
+    wav = _say("yes it is a box of cookies", tmp_path)
+    with_grammar = transcribe_wav(wav, grammar)
+    lm_only = transcribe_source_first(SpeechRecognizer(grammar, AsrConfig(use_grammar=False)), wav)
+    assert with_grammar.text == "yes it is a box of cookies"
+    assert word_errors("yes it is a box of cookies", lm_only.text) > 0
+    assert lm_only.confidence < with_grammar.confidence
+
+
+def test_out_of_grammar_speech_falls_back_with_low_confidence(
+    recognizer: SpeechRecognizer, tmp_path: Path
+) -> None:
+    heard = transcribe_source_first(
+        recognizer, _say("please open the window and then close the door", tmp_path)
+    )
+    assert heard.search == "lm"
+    assert heard.confidence < 0.5
+
+
+def test_silence_and_noise_give_no_transcript(recognizer: SpeechRecognizer, tmp_path: Path) -> None:
+    wav = tmp_path / "quiet.wav"
+    write_wav(wav, with_noise_floor(bytes(2 * SAMPLE_RATE * 2)))
+    assert transcribe_source_first(recognizer, wav) == Transcript.nothing()
+    assert recognizer.transcribe(b"").text == ""
+    with pytest.raises(AudioFormatError):
+        recognizer.transcribe(b"\x00\x01\x02")
+
+
+def test_vad_cuts_two_utterances_with_their_margins(tmp_path: Path) -> None:
+    speaker = EspeakSpeaker()
+    pause = with_noise_floor(bytes(2 * SAMPLE_RATE), seed=3)  # 1 s of noise floor
+    first, second = speaker.synthesise("what is this", tmp_path), speaker.synthesise("yes", tmp_path)
+    wav = tmp_path / "two.wav"
+    write_wav(wav, pause + with_noise_floor(first, seed=1) + pause + with_noise_floor(second, seed=2) + pause)
+    with WavSource(wav) as source:
+        found = list(utterances(source))
+    assert len(found) == 2
+    assert found[0].start_s == pytest.approx(1.0, abs=0.15)
+    assert found[1].start_s == pytest.approx(2.0 + len(first) / (2 * SAMPLE_RATE), abs=0.15)
+    assert len(found[0].pcm) > len(first)  # the speech plus silence margins
+
+
+# --- audio formats, speech output, microphone -----------------------------------------------------
+
+
+def test_wav_in_the_wrong_format_is_refused_with_advice(tmp_path: Path) -> None:
+    path = tmp_path / "stereo.wav"
+    with wave.open(str(path), "wb") as out:
+        out.setnchannels(2)
+        out.setsampwidth(2)
+        out.setframerate(44100)
+        out.writeframes(bytes(400))
+    with pytest.raises(AudioFormatError, match="sox"):
+        WavSource(path)
+    (tmp_path / "junk.wav").write_bytes(b"not a wav")
+    with pytest.raises(AudioFormatError):
+        transcribe_wav(tmp_path / "junk.wav", Grammar.build(["yes"], []))
+
+
+def test_tts_writes_16_khz_speech_and_refuses_empty_text(tmp_path: Path) -> None:
+    speaker = EspeakSpeaker()
+    path = speaker.to_wav("-- I finished learning the mug", tmp_path / "out.wav")
+    assert len(read_wav(path)) > SAMPLE_RATE  # more than half a second of 16 kHz int16
+    with pytest.raises(SpeechOutputError):
+        speaker.to_wav("   ", tmp_path / "empty.wav")
+
+
+def test_missing_microphone_is_a_typed_error() -> None:
+    try:
+        devices: list[dict[str, object]] | None = input_devices()
+    except MicrophoneUnavailable:  # no PortAudio at all: the same typed error
+        devices = None
+    if devices:
+        pytest.skip("this machine has a microphone")
+    with pytest.raises(MicrophoneUnavailable, match="no audio input device" if devices == [] else ""):
+        MicrophoneSource()

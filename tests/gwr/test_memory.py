@@ -1,0 +1,347 @@
+"""The SQLite perceptual memory: persistence, atomicity under SIGKILL, export/import, clear errors."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gwr.learner import Learner, UnknownLabelError
+from gwr.memory import (
+    BackboneMismatchError,
+    CorruptMemoryError,
+    MemoryNotFoundError,
+    PerceptualMemory,
+    PerceptualMemoryError,
+)
+
+REPO = Path(__file__).resolve().parents[2]
+DIM = 16
+
+
+def showing(label_seed: int, episode: int, n: int = 20) -> np.ndarray:
+    center = np.random.default_rng(label_seed).normal(size=DIM) * 3
+    return center + 0.3 * np.random.default_rng(1000 * label_seed + episode).normal(size=(n, DIM))
+
+
+@pytest.fixture
+def path(tmp_path: Path) -> Path:
+    return tmp_path / "memory.sqlite"
+
+
+def filled(path: Path) -> PerceptualMemory:
+    memory = PerceptualMemory(path, backbone="resnet18-test", dim=DIM)
+    for seed, label in enumerate(["mug", "cookies", "spoon"]):
+        memory.learn(label, showing(seed, 0))
+        memory.learn(label, showing(seed, 1))
+    return memory
+
+
+def test_knowledge_survives_reopening(path: Path) -> None:
+    with filled(path) as memory:
+        memory.alias("biscuits", "cookies")
+        expected = {label: memory.learner.network(label).state() for label in memory.learner}
+    with PerceptualMemory(path, backbone="resnet18-test", dim=DIM) as memory:
+        assert [s.label for s in memory.labels()] == ["mug", "cookies", "spoon"]
+        for label, state in expected.items():
+            network = memory.learner.network(label)
+            np.testing.assert_array_equal(network.weights, state.weights)
+            np.testing.assert_array_equal(network.habituation, state.habituation)
+            np.testing.assert_array_equal(network.edges, state.edges)
+            np.testing.assert_array_equal(network.ages, state.ages)
+            assert network.novelty_scale[0] == state.novelty_count
+        assert memory.recognize(showing(1, 7, n=5)).label == "cookies"
+        assert memory.learner.resolve("biscuits") == "cookies"
+        stored = {s.label: s for s in memory.labels()}
+        assert stored["mug"].episodes == 2 and stored["mug"].views == 40 and stored["mug"].version == 2
+        assert stored["cookies"].aliases == ("biscuits",)
+        assert memory._db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+
+
+def test_only_the_last_versions_are_kept(path: Path) -> None:
+    with PerceptualMemory(path, backbone="b", dim=DIM, keep_versions=2) as memory:
+        for episode in range(4):
+            memory.learn("mug", showing(0, episode))
+        versions = memory._db.execute("SELECT version FROM networks ORDER BY version").fetchall()
+        assert versions == [(3,), (4,)]
+        chunks = memory._db.execute("SELECT DISTINCT version FROM weight_chunks ORDER BY version").fetchall()
+        assert chunks == [(3,), (4,)]
+
+
+def test_forget_rename_and_merge_persist(path: Path) -> None:
+    with filled(path) as memory:
+        memory.forget("spoon")
+        memory.rename("mug", "cup")
+        memory.merge("cookies", "cup")
+    with PerceptualMemory(path, backbone="resnet18-test", dim=DIM) as memory:
+        listing = memory.labels()
+        assert [s.label for s in listing] == ["cup"]
+        assert listing[0].aliases == ("cookies", "mug")
+        assert memory.recognize(showing(1, 9, n=5)).label == "cup"
+        with pytest.raises(UnknownLabelError):
+            memory.forget("spoon")
+
+
+def test_another_process_changes_are_picked_up(path: Path) -> None:
+    with filled(path) as first, PerceptualMemory(path, backbone="resnet18-test", dim=DIM) as second:
+        second.forget("mug")
+        assert "mug" not in [s.label for s in first.labels()]
+        first.learn("fork", showing(5, 0))  # reloads before writing: must not resurrect "mug"
+        assert [s.label for s in second.labels()] == ["cookies", "spoon", "fork"]
+
+
+def test_a_failed_write_leaves_memory_and_learner_at_the_last_commit(
+    path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    memory = filled(path)
+    before = memory.learner.network("mug").state()
+
+    def broken(*args: object) -> None:
+        raise sqlite3.OperationalError("disk I/O error")
+
+    monkeypatch.setattr(PerceptualMemory, "_sync_names", broken)
+    with pytest.raises(PerceptualMemoryError, match="disk I/O"):
+        memory.learn("mug", showing(0, 5))
+    np.testing.assert_array_equal(memory.learner.network("mug").weights, before.weights)
+    assert memory.learner.episodes("mug") == 2
+    memory.close()
+
+
+_CHILD = textwrap.dedent(
+    """
+    import sys, time
+    import numpy as np
+    import gwr.memory as gm
+    from tests.gwr.test_memory import showing, DIM
+
+    memory = gm.PerceptualMemory(sys.argv[1], backbone="resnet18-test", dim=DIM)
+    mode = sys.argv[2]
+    if mode == "block":
+        memory.learn("mug", showing(0, 0))
+        memory.learn("cookies", showing(1, 0))
+        original = gm.PerceptualMemory._write_network
+        def write_then_hang(self, db, label):
+            original(self, db, label)
+            print("MID", flush=True)
+            time.sleep(60)
+        gm.PerceptualMemory._write_network = write_then_hang
+        memory.learn("mug", showing(0, 1))
+    else:
+        for episode in range(10_000):
+            memory.learn(["mug", "cookies"][episode % 2], showing(episode % 2, episode, n=200))
+            print("COMMITTED", episode + 1, flush=True)
+    """
+)
+
+
+def _spawn(path: Path, mode: str) -> subprocess.Popen[str]:
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    return subprocess.Popen(
+        [sys.executable, "-c", _CHILD, str(path), mode], cwd=REPO, env=env, stdout=subprocess.PIPE, text=True
+    )
+
+
+def _replay(episodes: list[tuple[str, int, int]]) -> Learner:
+    learner = Learner()
+    for label, seed, episode in episodes:
+        learner.learn(label, showing(seed, episode) if episode < 2 else showing(seed, episode, n=200))
+    return learner
+
+
+def test_sigkill_in_the_middle_of_a_transaction_keeps_the_last_commit(path: Path) -> None:
+    child = _spawn(path, "block")
+    try:
+        assert child.stdout is not None
+        assert child.stdout.readline().strip() == "MID"  # rows of the new version written, not committed
+        os.kill(child.pid, signal.SIGKILL)
+    finally:
+        child.wait(timeout=30)
+    assert child.returncode == -signal.SIGKILL
+    expected = _replay([("mug", 0, 0), ("cookies", 1, 0)])
+    with PerceptualMemory(path, backbone="resnet18-test", dim=DIM) as memory:
+        assert [(s.label, s.episodes, s.version) for s in memory.labels()] == [
+            ("mug", 1, 1),
+            ("cookies", 1, 1),
+        ]
+        for label in ("mug", "cookies"):
+            np.testing.assert_array_equal(
+                memory.learner.network(label).weights, expected.network(label).weights
+            )
+        memory.learn("mug", showing(0, 1))  # and it goes on learning
+        assert memory.learner.episodes("mug") == 2
+
+
+def test_sigkill_at_an_arbitrary_moment_leaves_a_loadable_consistent_memory(path: Path) -> None:
+    child = _spawn(path, "loop")
+    committed = 0
+    try:
+        assert child.stdout is not None
+        while committed < 6:
+            committed = int(child.stdout.readline().split()[1])
+        os.kill(child.pid, signal.SIGKILL)
+    finally:
+        child.wait(timeout=30)
+    with PerceptualMemory(path, backbone="resnet18-test", dim=DIM) as memory:
+        total = sum(s.episodes for s in memory.labels())
+        assert total >= committed
+        episodes = [(["mug", "cookies"][e % 2], e % 2, e) for e in range(total)]
+        learner = Learner()
+        for label, seed, episode in episodes:
+            learner.learn(label, showing(seed, episode, n=200))
+        for label in learner:
+            np.testing.assert_array_equal(
+                memory.learner.network(label).weights, learner.network(label).weights
+            )
+
+
+def test_export_import_round_trip_without_pickle(path: Path, tmp_path: Path) -> None:
+    export = tmp_path / "knowledge.npz"
+    with filled(path) as memory:
+        memory.alias("biscuits", "cookies")
+        assert memory.export(export) == 3
+    with np.load(export, allow_pickle=False) as data:
+        assert all(data[key].dtype != object for key in data.files)
+    with PerceptualMemory(tmp_path / "other.sqlite") as other:
+        assert other.backbone is None
+        assert other.import_(export) == ["mug", "cookies", "spoon"]
+        assert other.backbone == "resnet18-test"
+        assert other.recognize(showing(2, 8, n=5)).label == "spoon"
+        assert other.learner.resolve("biscuits") == "cookies"
+        nodes = other.learner.network("mug").n_nodes
+        other.import_(export)  # importing a label that exists merges the knowledge
+        assert other.learner.network("mug").n_nodes == 2 * nodes
+    with PerceptualMemory(tmp_path / "third.sqlite", backbone="resnet50", dim=DIM) as third:
+        with pytest.raises(BackboneMismatchError):
+            third.import_(export)
+        assert len(third.learner) == 0
+
+
+@pytest.mark.parametrize("content", [b"", b"PK\x03\x04 not really a zip", b"\x00" * 100])
+def test_a_corrupt_export_is_a_clear_error(tmp_path: Path, content: bytes) -> None:
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(content)
+    with (
+        PerceptualMemory(tmp_path / "m.sqlite", backbone="b", dim=DIM) as memory,
+        pytest.raises(CorruptMemoryError),
+    ):
+        memory.import_(bad)
+
+
+def test_a_memory_made_with_another_backbone_is_refused(path: Path) -> None:
+    filled(path).close()
+    with pytest.raises(BackboneMismatchError, match="resnet18-test"):
+        PerceptualMemory(path, backbone="resnet50-imagenet", dim=DIM)
+    with pytest.raises(BackboneMismatchError):
+        PerceptualMemory(path, backbone="resnet18-test", dim=DIM * 2)
+    with PerceptualMemory(path) as listing:  # no backbone: read-only use such as listing works
+        assert len(listing.labels()) == 3
+        with pytest.raises(PerceptualMemoryError, match="backbone"):
+            listing.learn("mug", showing(0, 3))
+
+
+def test_a_garbage_file_is_a_clear_error(path: Path) -> None:
+    path.write_bytes(os.urandom(8192))
+    with pytest.raises(CorruptMemoryError):
+        PerceptualMemory(path, backbone="b", dim=DIM)
+
+
+def test_a_foreign_sqlite_file_is_a_clear_error(path: Path) -> None:
+    with sqlite3.connect(path) as db:
+        db.execute("CREATE TABLE songs (title TEXT)")
+    db.close()
+    with pytest.raises(CorruptMemoryError, match="not an apprentice memory"):
+        PerceptualMemory(path, backbone="b", dim=DIM)
+
+
+def test_a_damaged_network_row_is_a_clear_error(path: Path) -> None:
+    filled(path).close()
+    with sqlite3.connect(path) as db:
+        db.execute("UPDATE weight_chunks SET data = substr(data, 1, 10) WHERE class_id = 2")
+    db.close()
+    with pytest.raises(CorruptMemoryError, match="cookies"):
+        PerceptualMemory(path, backbone="resnet18-test", dim=DIM)
+
+
+def test_a_truncated_database_is_a_clear_error(path: Path) -> None:
+    with filled(path) as memory:
+        for episode in range(2, 12):
+            memory.learn("mug", showing(0, episode, n=200))
+        memory._db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(CorruptMemoryError):
+        PerceptualMemory(path, backbone="resnet18-test", dim=DIM)
+
+
+def test_missing_memory_is_not_created_on_request(path: Path) -> None:
+    with pytest.raises(MemoryNotFoundError):
+        PerceptualMemory(path, create=False)
+    assert not path.exists()
+
+
+def test_threads_can_share_one_memory(path: Path) -> None:
+    memory = filled(path)
+    errors: list[BaseException] = []
+
+    def work(seed: int) -> None:
+        try:
+            for episode in range(5):
+                memory.learn(f"thing {seed}", showing(10 + seed, episode))
+                memory.recognize(showing(seed % 3, 50 + episode, n=3))
+        except BaseException as error:  # collected for the assertion below
+            errors.append(error)
+
+    threads = [threading.Thread(target=work, args=(seed,)) for seed in range(3)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert errors == []
+    memory.close()
+    with PerceptualMemory(path, backbone="resnet18-test", dim=DIM) as reopened:
+        assert {s.label: s.episodes for s in reopened.labels()}["thing 2"] == 5
+
+
+def test_knowledge_cli_lists_aliases_and_exports(
+    path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from bridge.commands import knowledge
+
+    filled(path).close()
+    parser = argparse.ArgumentParser()
+    knowledge.register(parser.add_subparsers(dest="verb"))
+
+    def cli(*argv: str) -> tuple[int, str]:
+        args = parser.parse_args(["knowledge", *argv, "--memory", str(path)])
+        code = args.func(args)
+        return code, capsys.readouterr().out
+
+    assert cli("alias", "biscuits", "Cookies")[0] == 0
+    code, out = cli("list", "--json")
+    listing = json.loads(out)
+    assert code == 0 and listing["backbone"] == "resnet18-test"
+    assert [(item["label"], item["aliases"]) for item in listing["labels"]][1] == ("cookies", ["biscuits"])
+    assert cli("forget", "spoon")[0] == 0
+    assert cli("forget", "spoon")[0] == 1  # unknown now: one clear line, exit 1
+    export = tmp_path / "k.npz"
+    code, out = cli("export", str(export), "--json")
+    assert code == 0 and json.loads(out)["labels"] == 2 and export.exists()
+
+
+def test_another_schema_version_is_a_clear_error(path: Path) -> None:
+    filled(path).close()
+    with sqlite3.connect(path) as db:
+        db.execute("UPDATE meta SET value = '1' WHERE key = 'schema_version'")
+    db.close()
+    with pytest.raises(CorruptMemoryError, match="schema version 1"):
+        PerceptualMemory(path, backbone="resnet18-test", dim=DIM)

@@ -1,0 +1,65 @@
+"""The real Rasa backend: `rasa train nlu` into a temporary state directory, served on loopback.
+
+Skipped, with the reason printed, only where Rasa's venv (Python 3.10) is absent.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from nlu import NLUConfig, RasaConfig, corpus
+from nlu.evaluation import score_backend
+from nlu.rasa_backend import RasaBackend
+
+pytestmark = pytest.mark.rasa
+
+
+@pytest.fixture(scope="module")
+def rasa(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RasaBackend]:
+    exe = RasaConfig().resolve_executable()
+    if not exe.is_file():
+        reason = f"Rasa venv absent: no {exe} (make setup creates it when Python 3.10 is installed)"
+        print(reason)
+        pytest.skip(reason)
+    config = NLUConfig(
+        backend="rasa", state_dir=tmp_path_factory.mktemp("state"), rasa=RasaConfig(threshold_folds=2)
+    )
+    with RasaBackend(config) as backend:
+        yield backend
+
+
+def test_served_on_loopback_with_a_cached_calibrated_model(rasa: RasaBackend) -> None:
+    assert rasa.server.url.startswith("http://127.0.0.1:")
+    models = list(rasa.env.models_dir.glob("nlu-*.tar.gz"))
+    assert len(models) == 1 and models[0] == rasa.server.model
+    assert list(rasa.env.models_dir.glob("threshold-*.json"))
+    assert 0.0 < rasa.threshold < 0.9
+
+
+@pytest.mark.parametrize(
+    ("text", "intent", "entity"),
+    [
+        ("what is this", "recognize", None),
+        ("this is a soda can", "request_learn", "soda can"),
+        ("No, it's laundry detergent", "reject", "laundry detergent"),
+        ("forget the stapler", "forget", "stapler"),
+        ("", "out_of_scope", None),
+    ],
+)
+def test_parse(rasa: RasaBackend, text: str, intent: str, entity: str | None) -> None:
+    result = rasa.parse(text)
+    assert (result.intent, result.entity) == (intent, entity)
+
+
+def test_quality_on_the_held_out_test_set(rasa: RasaBackend) -> None:
+    report = score_backend(rasa, corpus.load(corpus.TEST_FILE))
+    assert report.accuracy >= 0.95, report.errors
+    assert report.entity_exact_match >= 0.90, report.errors
+
+
+def test_state_stays_in_the_state_directory(rasa: RasaBackend) -> None:
+    assert Path(rasa.env.environ()["HOME"]).is_relative_to(rasa.env.state_dir)
+    assert rasa.env.environ()["RASA_TELEMETRY_ENABLED"] == "false"

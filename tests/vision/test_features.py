@@ -1,0 +1,252 @@
+"""Feature extraction on random images: shapes, the two streams, weights sources, the baseline, the cache."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from vision.backbone import BackboneError, RenderConfig, TrainConfig, ViewSet, ViewStore, train_backbone
+from vision.feature_cache import FeatureCache
+from vision.features import (
+    SHIPPED_WEIGHTS,
+    FeatureError,
+    FeatureInput,
+    HandmadeExtractor,
+    ResNetConfig,
+    ResNetExtractor,
+    Standardizer,
+    WeightsUnavailableError,
+    build_resnet,
+    collinearity,
+    make_extractor,
+)
+
+SMALL = {"architecture": "resnet10", "weights": "random", "input_size": 32, "device": "cpu"}
+
+
+def views(n: int, seed: int = 0, size: int = 64) -> list[FeatureInput]:
+    rng = np.random.default_rng(seed)
+    return [
+        FeatureInput(
+            color=rng.integers(0, 256, (size, size, 3), dtype=np.uint8),
+            normals=rng.integers(0, 256, (size, size, 3), dtype=np.uint8),
+        )
+        for _ in range(n)
+    ]
+
+
+@pytest.fixture(scope="module")
+def small() -> ResNetExtractor:
+    return ResNetExtractor(ResNetConfig(**SMALL))  # type: ignore[arg-type]
+
+
+def test_two_streams_concatenated(small: ResNetExtractor) -> None:
+    v = views(3)
+    feats = small(v)
+    assert feats.shape == (3, 1024) and feats.dtype == np.float32 and small.dim == 1024
+    # changing only the normals crop changes only the second half
+    changed = [FeatureInput(color=x.color, normals=255 - x.normals) for x in v]
+    other = small(changed)
+    np.testing.assert_allclose(other[:, :512], feats[:, :512], rtol=1e-5, atol=1e-5)
+    assert not np.allclose(other[:, 512:], feats[:, 512:])
+
+
+def test_batching_does_not_change_features() -> None:
+    v = views(5)
+    a = ResNetExtractor(ResNetConfig(**{**SMALL, "batch_size": 2}))(v)  # type: ignore[arg-type]
+    b = ResNetExtractor(ResNetConfig(**{**SMALL, "batch_size": 8}))(v)  # type: ignore[arg-type]
+    np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-4)
+    assert ResNetExtractor(ResNetConfig(**SMALL))([]).shape == (0, 1024)  # type: ignore[arg-type]
+
+
+def test_random_init_is_seeded_and_identified(small: ResNetExtractor) -> None:
+    again = ResNetExtractor(ResNetConfig(**SMALL))  # type: ignore[arg-type]
+    other = ResNetExtractor(ResNetConfig(**{**SMALL, "seed": 1}))  # type: ignore[arg-type]
+    assert again.weights_sha256 == small.weights_sha256 != other.weights_sha256
+    np.testing.assert_allclose(again(views(2)), small(views(2)))
+    info = small.describe()
+    assert info["architecture"] == "resnet10" and info["device"] == "cpu"
+    assert info["weights_source"] == "random(seed=0)" and len(info["weights_sha256"]) == 64
+
+
+def test_pooling_is_configurable() -> None:
+    v = views(2)
+    # 64 px leaves a 2x2 map after layer4 (32 px would leave 1x1, where both poolings agree)
+    mx = ResNetExtractor(ResNetConfig(**{**SMALL, "pooling": "max", "input_size": 64}))(v)  # type: ignore[arg-type]
+    av = ResNetExtractor(ResNetConfig(**{**SMALL, "pooling": "avg", "input_size": 64}))(v)  # type: ignore[arg-type]
+    assert (mx >= av - 1e-5).all() and not np.allclose(mx, av)
+
+
+def test_weights_file_round_trip(tmp_path: Path, small: ResNetExtractor) -> None:
+    path = tmp_path / "w.pt"
+    torch.save(small.model.state_dict(), path)
+    loaded = ResNetExtractor(ResNetConfig(**{**SMALL, "weights": str(path)}))  # type: ignore[arg-type]
+    assert loaded.weights_sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
+    np.testing.assert_allclose(loaded(views(2)), small(views(2)), rtol=1e-5, atol=1e-5)
+
+
+def test_bad_weights_are_clear_errors(tmp_path: Path) -> None:
+    with pytest.raises(WeightsUnavailableError, match="does not exist"):
+        ResNetExtractor(ResNetConfig(**{**SMALL, "weights": str(tmp_path / "none.pt")}))  # type: ignore[arg-type]
+    corrupt = tmp_path / "corrupt.pt"
+    corrupt.write_bytes(b"not a torch file")
+    with pytest.raises(FeatureError, match="not a readable"):
+        ResNetExtractor(ResNetConfig(**{**SMALL, "weights": str(corrupt)}))  # type: ignore[arg-type]
+    wrong = tmp_path / "r18.pt"
+    torch.save(build_resnet("resnet18", "max").state_dict(), wrong)
+    with pytest.raises(FeatureError, match="does not fit"):
+        ResNetExtractor(ResNetConfig(**{**SMALL, "weights": str(wrong)}))  # type: ignore[arg-type]
+    with pytest.raises(FeatureError, match="unknown architecture"):
+        ResNetExtractor(ResNetConfig(**{**SMALL, "architecture": "vgg"}))  # type: ignore[arg-type]
+
+
+def test_imagenet_weights_are_never_downloaded(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(torch.hub, "get_dir", lambda: str(tmp_path))
+    with pytest.raises(WeightsUnavailableError, match="not in the torch cache"):
+        make_extractor("imagenet", input_size=32, device="cpu")
+
+
+def test_bad_views_are_clear_errors() -> None:
+    with pytest.raises(FeatureError, match="uint8"):
+        FeatureInput(color=np.zeros((32, 32, 3), dtype=np.float32), normals=np.zeros((32, 32, 3), np.uint8))
+    with pytest.raises(FeatureError, match="mask"):
+        FeatureInput(
+            np.zeros((32, 32, 3), np.uint8), np.zeros((32, 32, 3), np.uint8), mask=np.ones((8, 8), bool)
+        )
+    with pytest.raises(FeatureError, match="unknown features"):
+        make_extractor("no-such-thing")
+
+
+def test_handmade_baseline_histograms_object_pixels() -> None:
+    color = np.zeros((32, 32, 3), np.uint8)
+    color[:16] = (255, 0, 0)  # red object on the top half, black background
+    mask = np.zeros((32, 32), bool)
+    mask[:16] = True
+    extents = np.array([0.3, 0.2, 0.1], np.float32)
+    ex = HandmadeExtractor()
+    f = ex([FeatureInput(color, np.zeros_like(color), mask=mask, extents=extents)])
+    assert f.shape == (1, ex.dim) == (1, 4**3 + 3)
+    hist = f[0, :64]
+    assert hist.sum() == pytest.approx(1.0) and hist.max() == pytest.approx(1.0)  # only red counted
+    np.testing.assert_allclose(f[0, 64:], extents)
+    unmasked = ex([FeatureInput(color, np.zeros_like(color))])[0, :64]
+    assert unmasked.max() == pytest.approx(0.5)
+
+
+def test_standardizer_centres_collinear_features() -> None:
+    rng = np.random.default_rng(0)
+    common = rng.random(64) + 5.0
+    x = (common + 0.01 * rng.normal(size=(200, 64))).astype(np.float32)
+
+    def cos(a: np.ndarray) -> float:
+        unit = a / np.linalg.norm(a, axis=1, keepdims=True)
+        return float(np.mean(unit @ unit.T))
+
+    assert cos(x) > 0.99
+    z = Standardizer.fit(x)(x)
+    np.testing.assert_allclose(z.mean(axis=0), 0.0, atol=1e-4)
+    assert abs(cos(z)) < 0.05
+    with pytest.raises(FeatureError):
+        Standardizer.fit(x[:1])
+
+
+def test_cache_returns_the_same_features_without_recomputing(tmp_path: Path, small: ResNetExtractor) -> None:
+    cache = FeatureCache(tmp_path)
+    v = views(4)
+    first = cache(small, v)
+    assert (cache.stats.hits, cache.stats.misses) == (0, 4)
+    again = cache(small, v[:2] + views(1, seed=9))
+    assert (cache.stats.hits, cache.stats.misses) == (2, 5)
+    np.testing.assert_allclose(again[:2], first[:2])
+    np.testing.assert_allclose(again[2:], small(views(1, seed=9)), rtol=1e-5, atol=1e-5)
+    files = sorted(tmp_path.rglob("*.npy"))
+    assert len(files) == 5 and not list(tmp_path.rglob("*.tmp"))
+    assert np.load(files[0], allow_pickle=False).shape == (1024,)
+    # a torn or foreign entry is recomputed, never trusted
+    files[0].write_bytes(b"garbage")
+    other = FeatureCache(tmp_path)
+    other(small, v + views(1, seed=9))
+    assert other.stats.misses == 1
+
+
+def test_cache_keys_on_backbone_and_weights(tmp_path: Path, small: ResNetExtractor) -> None:
+    cache = FeatureCache(tmp_path)
+    v = views(2)
+    cache(small, v)
+    other = ResNetExtractor(ResNetConfig(**{**SMALL, "seed": 3}))  # type: ignore[arg-type]
+    cache(other, v)
+    cache(HandmadeExtractor(), v)
+    assert cache.stats.hits == 0 and len({p.parent.parent for p in tmp_path.rglob("*.npy")}) == 3
+
+
+@pytest.mark.skipif(not SHIPPED_WEIGHTS.is_file(), reason=f"shipped backbone {SHIPPED_WEIGHTS} not built yet")
+def test_shipped_backbone_loads_and_states_itself() -> None:
+    ex = make_extractor("shipped", device="cpu")
+    info = ex.describe()
+    assert info["weights_sha256"] == hashlib.sha256(SHIPPED_WEIGHTS.read_bytes()).hexdigest()
+    assert SHIPPED_WEIGHTS.stat().st_size <= 20 * 2**20
+    f = ex(views(2, size=224))
+    assert f.shape == (2, ex.dim) and np.isfinite(f).all()
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory: pytest.TempPathFactory) -> tuple[ViewStore, ViewSet]:
+    store = ViewStore(tmp_path_factory.mktemp("views"), RenderConfig(width=160, height=120, n_frames=3))
+    return store, store.collect(["banana", "mug"], lambda c: [1], [1, 2], variants=2)
+
+
+def test_view_store_renders_once_and_keeps_npz(rendered: tuple[ViewStore, ViewSet]) -> None:
+    store, views = rendered
+    assert len(views.views) == 2 * 2 * 2 * 3 and set(views.labels) == {"banana", "mug"}
+    v = views.views[0]
+    assert v.color.shape == v.normals.shape == (224, 224, 3) and v.mask is not None and v.mask.any()
+    assert (
+        v.extents is not None and 0.05 < v.extents[0] < 0.4 and v.extents[0] >= v.extents[1] >= v.extents[2]
+    )
+    files = sorted(store.root.glob("*.npz"))
+    assert len(files) == 2 * 2 * 2
+    with np.load(files[0], allow_pickle=False) as data:
+        assert data["color"].dtype == np.uint8
+    again = store.showing("banana", 1, 1, variants=2)
+    np.testing.assert_array_equal(again[0][0].color, views.views[0].color)
+    # variant 1 is the same frames with extra depth noise: same colour, different normals
+    np.testing.assert_array_equal(again[1][0].color, again[0][0].color)
+    assert not np.array_equal(again[1][0].normals, again[0][0].normals)
+
+
+def test_backbone_trains_and_is_loadable(rendered: tuple[ViewStore, ViewSet], tmp_path: Path) -> None:
+    _, views = rendered
+    config = TrainConfig(input_size=32, epochs=2, batch_size=8)
+    out = tmp_path / "backbone.pt"
+    report = train_backbone(config, out, views=views, log=lambda _: None)
+    assert report.categories == ["banana", "mug"] and report.images == 2 * len(views.views)
+    assert report.sha256 == hashlib.sha256(out.read_bytes()).hexdigest() and report.bytes < 20 * 2**20
+    ex = make_extractor(str(out), device="cpu")
+    assert ex.describe()["input_size"] == 32 and ex.standardizer is not None
+    feats = ex(views.views)
+    assert np.isfinite(feats).all() and abs(float(feats.mean())) < 0.5  # standardised on these very views
+    # reproducible: the same seed gives the same weights
+    again = train_backbone(config, tmp_path / "again.pt", views=views, log=lambda _: None)
+    np.testing.assert_allclose(
+        make_extractor(again.output, device="cpu")(views.views[:2]), feats[:2], atol=1e-3
+    )
+
+
+def test_backbone_refuses_too_little_data(tmp_path: Path) -> None:
+    with pytest.raises(BackboneError, match="too little"):
+        train_backbone(
+            TrainConfig(input_size=32, epochs=1), tmp_path / "x.pt", views=ViewSet(), log=lambda _: None
+        )
+
+
+def test_collinearity_measures_how_much_features_point_one_way() -> None:
+    rng = np.random.default_rng(0)
+    same = np.ones((50, 16)) + 0.001 * rng.normal(size=(50, 16))
+    spread = rng.normal(size=(50, 16))
+    a, b = collinearity(same), collinearity(spread)
+    assert a["mean_cosine"] > 0.99 and a["effective_dim"] < 1.01
+    assert abs(b["mean_cosine"]) < 0.1 and b["effective_dim"] > 8

@@ -1,0 +1,79 @@
+"""Particle-filter tracking on ray-cast sequences: motion, hand contact, occlusion, loss, focus."""
+
+from __future__ import annotations
+
+import numpy as np
+from test_segment import FLOOR, TABLE, Box, cube, render_scene
+
+from vision.segment import segment
+from vision.track import ParticleTracker, TrackerConfig, TrackStatus, rotation_about
+
+
+def _run(scenes: list[list[Box]], config: TrackerConfig | None = None):
+    tracker = ParticleTracker(config)
+    history = []
+    for boxes in scenes:
+        states = tracker.step(segment(render_scene([TABLE, FLOOR, *boxes], noise=0.001)))
+        history.append((states, tracker.focus_id))
+    return history
+
+
+def _camera_x(states, track_id: int) -> float:
+    return next(s.position[0] for s in states if s.track_id == track_id)
+
+
+def test_rotation_about_is_a_rotation() -> None:
+    r = rotation_about(np.array([0.0, 0.0, 1.0]), np.pi / 2)
+    np.testing.assert_allclose(r @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-12)
+
+
+def test_follows_a_moving_object_with_one_identity() -> None:
+    xs = np.linspace(-0.2, 0.1, 16)
+    history = _run([[cube(x, 0.0, 0.08)] for x in xs])
+    ids = {s.track_id for states, _ in history for s in states}
+    assert ids == {1}
+    moved = _camera_x(history[-1][0], 1) - _camera_x(history[0][0], 1)
+    assert moved > 0.25  # camera x is world x for this head pose
+    assert all(states[0].status is TrackStatus.TRACKING for states, _ in history)
+
+
+def test_survives_a_hand_touching_and_a_short_disappearance() -> None:
+    arm: Box = ((0.04, -0.05, 0.02), (0.8, 0.06, 0.05), (220, 170, 140))  # reaches in from the right
+    scenes: list[list[Box]] = [[cube(0.0, 0.0, 0.08)] for _ in range(4)]
+    scenes += [[cube(0.0, 0.0, 0.08), arm] for _ in range(4)]  # the hand touches the object
+    scenes += [[] for _ in range(3)]  # gone (fully occluded) for three frames
+    scenes += [[cube(0.0, 0.0, 0.08)] for _ in range(3)]
+    history = _run(scenes)
+    ids = {s.track_id for states, _ in history for s in states}
+    assert ids == {1}, "the hand must not start a track and the object must keep its id"
+    held = [next(s for s in states if s.track_id == 1) for states, _ in history[4:8]]
+    assert all(abs(s.position[0]) < 0.03 for s in held)
+    assert {next(s for s in states).status for states, _ in history[8:11]} == {TrackStatus.OCCLUDED}
+    assert history[-1][0][0].status is TrackStatus.TRACKING
+
+
+def test_reports_loss_and_redetects_as_a_new_track() -> None:
+    config = TrackerConfig(max_missing=3)
+    scenes: list[list[Box]] = [[cube(0.0, 0.0, 0.08)]] * 3 + [[]] * 5 + [[cube(0.0, 0.0, 0.08)]] * 2
+    history = _run(scenes, config)
+    statuses = [[(s.track_id, s.status) for s in states] for states, _ in history]
+    lost_at = next(i for i, st in enumerate(statuses) if (1, TrackStatus.LOST) in st)
+    assert 3 < lost_at < 8
+    assert all(all(tid != 1 for tid, _ in st) for st in statuses[lost_at + 1 :])
+    assert statuses[-1] == [(2, TrackStatus.TRACKING)]
+
+
+def test_focus_is_the_moving_object_among_several() -> None:
+    scenes = [[cube(-0.25, 0.05, 0.07), cube(0.1 + 0.015 * i, -0.05, 0.07, (30, 30, 220))] for i in range(10)]
+    history = _run(scenes)
+    states, focus = history[-1]
+    assert len(states) == 2
+    mover = max(states, key=lambda s: s.position[0])
+    assert focus == mover.track_id
+    assert mover.motion > 0.1 and min(s.motion for s in states) < 0.03
+
+
+def test_only_object_is_the_focus() -> None:
+    history = _run([[cube(0.0, 0.0, 0.08)]] * 3)
+    assert history[-1][1] == history[-1][0][0].track_id

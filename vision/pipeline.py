@@ -1,0 +1,233 @@
+"""The per-frame vision pipeline: segment → track → mask → view of the object of interest.
+
+``VisionPipeline(config).process(frame)`` returns a :class:`FrameResult` that says what it saw (every
+object with its track id, pixel bbox, 3-D centroid, point count, flags and mask), which object is the
+focus (the one the user moves, or the only one) and, for that object, a :class:`~vision.preprocess.View`
+with its acceptance verdict. Bad input never raises: the result's status says what was wrong.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from vision.frame import RGBDFrame
+from vision.preprocess import PreprocessConfig, View, ViewGate, make_view, mask_from_points
+from vision.segment import Candidate, Flag, Plane, SegmentConfig, SegmentStatus, StageTimer, segment
+from vision.track import ParticleTracker, TrackerConfig, TrackState, TrackStatus
+
+log = logging.getLogger(__name__)
+BoolArray = npt.NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    segment: SegmentConfig = field(default_factory=SegmentConfig)
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
+    views: bool = True  # build the 224x224 view of the focus object
+
+
+@dataclass
+class ObjectReport:
+    """One object (tracked or merely segmented) in one frame."""
+
+    track_id: int | None  # None: segmented but not tracked (too small, a hand alone, ...)
+    status: str  # a TrackStatus value, or "untracked"
+    bbox: tuple[int, int, int, int]  # x0, y0, x1, y1 pixels (exclusive end)
+    centroid: tuple[float, float, float]  # metres, camera frame
+    point_count: int  # mask pixels with depth
+    flags: list[str]
+    mask: BoolArray = field(repr=False)
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "track_id": self.track_id,
+            "status": self.status,
+            "bbox": list(self.bbox),
+            "centroid": [round(c, 4) for c in self.centroid],
+            "point_count": self.point_count,
+            "flags": self.flags,
+        }
+
+
+@dataclass
+class FrameResult:
+    stamp: float
+    status: SegmentStatus
+    message: str
+    plane: Plane | None
+    objects: list[ObjectReport]
+    focus_id: int | None
+    view: View | None
+    notes: list[str] = field(default_factory=list)
+    timings_ms: dict[str, float] = field(default_factory=dict)  # wall clock per stage
+    cpu_ms: dict[str, float] = field(default_factory=dict)  # CPU time per stage
+    counts: dict[str, int] = field(default_factory=dict)  # points entering each stage
+
+    @property
+    def focus(self) -> ObjectReport | None:
+        return next((o for o in self.objects if o.track_id is not None and o.track_id == self.focus_id), None)
+
+    def to_json(self) -> dict[str, object]:
+        plane = None
+        if self.plane is not None:
+            plane = {
+                "coefficients": [round(c, 5) for c in self.plane.coefficients],
+                "inliers": self.plane.inliers,
+            }
+        view = None
+        if self.view is not None:
+            view = {
+                "track_id": self.view.track_id,
+                "accepted": self.view.accepted,
+                "reason": self.view.reason,
+            }
+        return {
+            "stamp": self.stamp,
+            "status": self.status.value,
+            "message": self.message,
+            "notes": self.notes,
+            "plane": plane,
+            "objects": [o.to_json() for o in self.objects],
+            "focus_id": self.focus_id,
+            "view": view,
+        }
+
+
+class VisionPipeline:
+    """Stateful across frames (tracks, view stability); one instance per camera stream."""
+
+    def __init__(self, config: PipelineConfig | None = None) -> None:
+        self.config = config or PipelineConfig()
+        self.tracker = ParticleTracker(self.config.tracker)
+        self.gate = ViewGate(self.config.preprocess)
+
+    def reset(self) -> None:
+        """Forget all tracks (a new showing, a new scene)."""
+        self.tracker.reset()
+        self.gate.reset()
+
+    def process(self, frame: RGBDFrame) -> FrameResult:
+        try:
+            return self._process(frame)
+        except Exception as exc:  # the dialogue must get an answer, never a traceback
+            log.exception("vision pipeline failed")
+            return FrameResult(
+                frame.stamp, SegmentStatus.ERROR, f"{type(exc).__name__}: {exc}", None, [], None, None
+            )
+
+    def _process(self, frame: RGBDFrame) -> FrameResult:
+        seg = segment(frame, self.config.segment)
+        timer = StageTimer()
+        states = self.tracker.step(seg) if seg.status in (SegmentStatus.OK, SegmentStatus.NO_OBJECTS) else []
+        timer.lap("track")
+        objects = self._objects(frame, seg.candidates, states, seg.plane)
+        timer.lap("mask")
+        focus_id = self.tracker.focus_id
+        view = self._view(frame, objects, states, focus_id)
+        timer.lap("view")
+        timings = {**seg.timings_ms, **timer.laps}
+        timings["total"] = sum(timings.values())
+        cpu = {**seg.cpu_ms, **timer.cpu_laps}
+        cpu["total"] = sum(cpu.values())
+        counts = {**seg.counts, "track": len(seg.above), "mask": sum(o.point_count for o in objects)}
+        counts["view"] = view.box[2] ** 2 if view is not None else 0
+        return FrameResult(
+            frame.stamp,
+            seg.status,
+            seg.message,
+            seg.plane,
+            objects,
+            focus_id,
+            view,
+            seg.notes,
+            timings,
+            cpu,
+            counts,
+        )
+
+    def _objects(
+        self,
+        frame: RGBDFrame,
+        candidates: list[Candidate],
+        states: list[TrackState],
+        plane: Plane | None,
+    ) -> list[ObjectReport]:
+        reports = []
+        used = set()
+        for state in states:
+            cand = candidates[state.candidate] if state.candidate is not None else None
+            if cand is not None and state.clean:
+                mask = cand.mask
+            else:  # held by a hand, occluded or cut: back-project the tracked shape
+                coeffs = plane.coefficients if plane is not None else None
+                mask = mask_from_points(frame, state.points, coeffs, self.config.preprocess, state.colors)
+            flags = self._flags(frame, cand, state, mask)
+            reports.append(self._report(state.track_id, state.status.value, mask, state.position, flags))
+            if cand is None:
+                continue
+            used.add(state.candidate)
+            rest = cand.mask & ~mask  # what holds the object (a hand): reported on its own, untracked
+            if not state.clean and rest.sum() >= self.config.preprocess.min_mask_pixels:
+                hand = set(cand.flags) | {Flag.ATTACHED}
+                reports.append(self._report(None, "untracked", rest, cand.centroid, hand))
+        for i, cand in enumerate(candidates):
+            if i not in used:
+                reports.append(self._report(None, "untracked", cand.mask, cand.centroid, set(cand.flags)))
+        return reports
+
+    def _flags(
+        self, frame: RGBDFrame, cand: Candidate | None, state: TrackState, mask: BoolArray
+    ) -> set[Flag]:
+        """A clean cluster's flags are the object's; a merged one's describe the whole cluster: recompute."""
+        if cand is not None and state.clean:
+            return set(cand.flags)
+        flags = {Flag.ATTACHED} if cand is not None else set()
+        if mask.any():
+            x0, y0, x1, y1 = _bbox(mask)
+            h, w = frame.shape
+            b = self.config.segment.border_px
+            if x0 <= b or y0 <= b or x1 >= w - b or y1 >= h - b:
+                flags.add(Flag.TOUCHES_BORDER)
+        return flags
+
+    @staticmethod
+    def _report(
+        track_id: int | None,
+        status: str,
+        mask: BoolArray,
+        centroid: tuple[float, float, float],
+        flags: set[Flag],
+    ) -> ObjectReport:
+        bbox = _bbox(mask) if mask.any() else (0, 0, 0, 0)
+        return ObjectReport(
+            track_id, status, bbox, centroid, int(mask.sum()), sorted(f.value for f in flags), mask
+        )
+
+    def _view(
+        self,
+        frame: RGBDFrame,
+        objects: list[ObjectReport],
+        states: list[TrackState],
+        focus_id: int | None,
+    ) -> View | None:
+        if not self.config.views or focus_id is None:
+            return None
+        report = next((o for o in objects if o.track_id == focus_id), None)
+        state = next((s for s in states if s.track_id == focus_id), None)
+        if report is None or state is None or state.status is TrackStatus.LOST or not report.mask.any():
+            return None
+        partial = Flag.TOUCHES_BORDER.value in report.flags
+        accepted, reason = self.gate.judge(focus_id, report.mask, state.visible, partial)
+        return make_view(frame, report.mask, focus_id, self.config.preprocess, accepted, reason)
+
+
+def _bbox(mask: BoolArray) -> tuple[int, int, int, int]:
+    rows, cols = np.any(mask, axis=1), np.any(mask, axis=0)
+    y0, y1 = int(np.argmax(rows)), len(rows) - int(np.argmax(rows[::-1]))
+    x0, x1 = int(np.argmax(cols)), len(cols) - int(np.argmax(cols[::-1]))
+    return x0, y0, x1, y1

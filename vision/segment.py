@@ -1,0 +1,482 @@
+"""Table-top segmentation of one organised RGB-D frame (Part et al. Sec. III-C 1; RACE Table 1).
+
+Pass-through ROI → voxel grid → RANSAC plane (largest roughly horizontal one) → 2-D convex hull of the
+inliers → prism above the hull → Euclidean clustering → object candidates with full-resolution masks.
+
+Differences from the textbook PCL chain, and why:
+
+* Before the voxel grid the organised cloud is subsampled by a pixel stride (default 3). At 0.6–1.2 m a
+  pixel covers 1–2 mm, so every 1 cm voxel still gets points, and the voxel grid costs a ninth.
+* The hull is computed with scipy in the plane's own 2-D coordinates: Open3D's hull is 3-D (qhull fails or
+  is degenerate on coplanar points) and Open3D has no point-in-polygon test; the 2-D hull's half-planes give
+  a vectorised inside test and a distance to the table edge.
+* Points just *outside* the hull (within ``reach_margin``) are clustered too. A cluster that continues
+  outside the table is a hand or arm reaching in (or an object hanging over the edge): it is flagged
+  ``reaches_outside`` and only its part above the table becomes the candidate.
+* Clusters are mapped back to full-resolution pixels (nearest voxel point within ``mask_radius``) so the
+  candidate carries a pixel mask aligned with the colour image.
+
+Every failure mode is a :class:`SegmentResult` with a status; :func:`segment` never raises.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import open3d as o3d
+from scipy.spatial import ConvexHull, QhullError
+
+from vision.frame import RGBDFrame
+
+log = logging.getLogger(__name__)
+
+FloatArray = npt.NDArray[np.float32]
+BoolArray = npt.NDArray[np.bool_]
+
+
+class SegmentStatus(enum.Enum):
+    OK = "ok"
+    EMPTY = "empty"  # no pixels, or nothing inside the region of interest
+    ALL_NAN = "all_nan"  # the depth map has no valid pixel
+    NO_PLANE = "no_plane"  # no roughly horizontal plane large enough
+    NO_OBJECTS = "no_objects"  # a plane, but nothing on it
+    ERROR = "error"  # an unexpected failure, logged; the message says what
+
+
+class Flag(enum.StrEnum):
+    TOUCHES_BORDER = "touches_border"  # cut by the image border or the ROI: a partial view
+    TOO_SMALL = "too_small"  # fewer voxels than min_cluster_size
+    TOO_LARGE = "too_large"  # more voxels than max_cluster_size
+    REACHES_OUTSIDE = "reaches_outside"  # continues beyond the table hull: a hand/arm reaching in
+    ATTACHED = "attached"  # a tracked object merged with something else in its cluster (a hand holding it)
+
+
+@dataclass(frozen=True)
+class SegmentConfig:
+    """Parameters; defaults follow RACE Table 1 where the paper gives them."""
+
+    roi_min: tuple[float, float, float] = (-1.5, -1.5, 0.2)  # pass-through box, camera frame, metres
+    roi_max: tuple[float, float, float] = (1.5, 1.5, 1.6)
+    stride: int = 3  # organised subsampling before the voxel grid (1 = every pixel)
+    max_points: int = 400_000  # larger clouds get a larger stride (and the result says so)
+    voxel_size: float = 0.01
+    plane_distance: float = 0.012  # RANSAC inlier threshold
+    ransac_iterations: int = 200
+    ransac_points: int = 4000  # RANSAC scores hypotheses on a random subset of this many voxels
+    hull_points: int = 1500  # the hull is computed on at most this many inliers (a subset keeps the edges)
+    max_plane_tries: int = 3  # planes tried, largest first, until a roughly horizontal one
+    camera_pitch_deg: float = 35.0  # how far the head camera looks down; sets "up" in the camera frame
+    max_tilt_deg: float = 30.0  # a "roughly horizontal" plane's normal is within this of up
+    min_plane_points: int = 300  # voxels
+    prism_min: float = 0.01
+    prism_max: float = 0.6
+    mask_min_height: float = 0.005  # pixels this high join a cluster's mask (the prism's 1 cm cuts its foot)
+    min_object_height: float = 0.025  # flatter clusters are plane noise (a far, noisy floor), not objects
+    reach_margin: float = 0.12  # points this far outside the hull are clustered too (hand/arm test)
+    reach_min_points: int = 8  # voxels outside the hull that make a cluster reach outside
+    cluster_tolerance: float = 0.03
+    min_cluster_size: int = 10
+    max_cluster_size: int = 10_000
+    mask_radius: float = 0.012  # full-res pixel joins a cluster within this of one of its voxels
+    border_px: int = 2
+
+
+@dataclass
+class Plane:
+    coefficients: tuple[float, float, float, float]  # n·p + d = 0, n unit, camera on the positive side
+    inliers: int  # voxels
+    hull: FloatArray  # (K, 3) hull vertices in camera coordinates, in order
+
+
+@dataclass
+class Candidate:
+    """One object candidate: voxel points (camera frame) and its full-resolution pixel mask."""
+
+    points: FloatArray  # (N, 3) voxel centroids above the table
+    colors: FloatArray  # (N, 3) RGB in [0, 1]
+    mask: BoolArray  # (H, W)
+    bbox: tuple[int, int, int, int]  # x0, y0, x1, y1 (inclusive-exclusive) in pixels
+    centroid: tuple[float, float, float]
+    flags: frozenset[Flag] = frozenset()
+    outside_points: FloatArray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+
+    @property
+    def usable(self) -> bool:
+        return not (self.flags & {Flag.TOO_SMALL, Flag.TOO_LARGE})
+
+    @property
+    def point_count(self) -> int:
+        return int(self.mask.sum())
+
+
+@dataclass
+class SegmentResult:
+    status: SegmentStatus
+    message: str = ""
+    plane: Plane | None = None
+    candidates: list[Candidate] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    above: FloatArray = field(default_factory=lambda: np.zeros((0, 3), np.float32))  # voxels above plane
+    above_colors: FloatArray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    voxel_count: int = 0
+    counts: dict[str, int] = field(default_factory=dict)  # points entering each stage (for points/s)
+    stride: int = 1
+    timings_ms: dict[str, float] = field(default_factory=dict)
+    cpu_ms: dict[str, float] = field(default_factory=dict)
+
+
+def backproject(frame: RGBDFrame, box: tuple[int, int, int, int], stride: int = 1) -> FloatArray:
+    """Camera points (h, w, 3) of the pixels in box (x0, y0, x1, y1), every ``stride``-th; NaN = missing.
+
+    Only the windows that are needed are back-projected: a full 640x480 cloud costs more than the rest.
+    """
+    x0, y0, x1, y1 = box
+    k = frame.intrinsics
+    z = frame.depth[y0:y1:stride, x0:x1:stride]
+    u = (np.arange(x0, x1, stride, dtype=np.float32) - np.float32(k.cx)) / np.float32(k.fx)
+    v = (np.arange(y0, y1, stride, dtype=np.float32) - np.float32(k.cy)) / np.float32(k.fy)
+    return np.stack([u[None, :] * z, v[:, None] * z, z], axis=-1)
+
+
+@dataclass
+class _Scene:
+    """Per-frame data shared between the stages: the frame and its region of interest."""
+
+    frame: RGBDFrame
+    lo: FloatArray
+    hi: FloatArray
+
+    def window(self, box: tuple[int, int, int, int], stride: int = 1) -> tuple[FloatArray, BoolArray]:
+        """Points of a pixel window and which of them are valid and inside the ROI."""
+        pts = backproject(self.frame, box, stride)
+        with np.errstate(invalid="ignore"):
+            ok = (pts[..., 2] >= self.lo[2]) & (pts[..., 2] <= self.hi[2])
+            ok &= (pts[..., 0] >= self.lo[0]) & (pts[..., 0] <= self.hi[0])
+            ok &= (pts[..., 1] >= self.lo[1]) & (pts[..., 1] <= self.hi[1])
+        return pts, ok
+
+
+def segment(frame: RGBDFrame, config: SegmentConfig | None = None) -> SegmentResult:
+    """Segment the objects on the largest roughly horizontal plane; never raises."""
+    config = config or SegmentConfig()
+    try:
+        return _segment(frame, config)
+    except Exception as exc:  # the dialogue must get an answer, never a traceback
+        log.exception("segmentation failed")
+        return SegmentResult(SegmentStatus.ERROR, f"segmentation failed: {type(exc).__name__}: {exc}")
+
+
+def _segment(frame: RGBDFrame, config: SegmentConfig) -> SegmentResult:
+    timer = StageTimer()
+    h, w = frame.shape
+    if h * w == 0:
+        return SegmentResult(SegmentStatus.EMPTY, "the frame has no pixels")
+    if not np.any(frame.depth > 0):  # NaN compares False
+        return SegmentResult(SegmentStatus.ALL_NAN, "the depth map has no valid pixel")
+    scene = _Scene(frame, np.asarray(config.roi_min, np.float32), np.asarray(config.roi_max, np.float32))
+    stride, notes = _stride(h * w, config)
+    sub_points, sub_ok = scene.window((0, 0, w, h), stride)
+    timer.lap("passthrough")
+    voxels, colors = _voxelize(sub_points[sub_ok], frame.color[::stride, ::stride][sub_ok], config.voxel_size)
+    timer.lap("voxel")
+    result = SegmentResult(SegmentStatus.OK, notes=notes, voxel_count=len(voxels), stride=stride)
+    n_in = int(sub_ok.sum())
+    result.counts = {"passthrough": h * w, "voxel": n_in, "plane": len(voxels), "hull_prism": len(voxels)}
+    if len(voxels) < config.min_plane_points:
+        result.status, result.message = SegmentStatus.EMPTY, f"only {len(voxels)} voxels in the region"
+        return _finish(result, timer)
+    plane_fit = _find_plane(voxels, config)
+    timer.lap("plane")
+    if plane_fit is None:
+        result.status, result.message = SegmentStatus.NO_PLANE, "no roughly horizontal plane found"
+        return _finish(result, timer)
+    normal, offset, inliers = plane_fit
+    basis = _plane_basis(normal)
+    try:
+        plane_uv = voxels[inliers] @ basis.T
+        step = max(1, len(plane_uv) // config.hull_points)
+        hull = ConvexHull(plane_uv[::step].astype(np.float64))
+    except QhullError:
+        result.status, result.message = SegmentStatus.NO_PLANE, "the plane inliers span no area"
+        return _finish(result, timer)
+    result.plane = Plane(
+        (float(normal[0]), float(normal[1]), float(normal[2]), float(offset)),
+        int(inliers.sum()),
+        _hull_points(hull, basis, normal, offset),
+    )
+    above, inside = _prism(voxels, normal, offset, basis, hull, config)
+    result.above, result.above_colors = voxels[above], colors[above]
+    result.counts["cluster"] = len(result.above)
+    timer.lap("hull_prism")
+    result.candidates = _clusters(scene, result, inside[above], normal, offset, basis, hull, config)
+    timer.lap("cluster")
+    if not result.candidates:
+        result.status, result.message = SegmentStatus.NO_OBJECTS, "a plane, but nothing on it"
+    return _finish(result, timer)
+
+
+def _finish(result: SegmentResult, timer: StageTimer) -> SegmentResult:
+    result.timings_ms, result.cpu_ms = timer.laps, timer.cpu_laps
+    return result
+
+
+def _stride(count: int, config: SegmentConfig) -> tuple[int, list[str]]:
+    stride = max(1, config.stride)
+    if count <= config.max_points * stride * stride:
+        return stride, []
+    stride = int(np.ceil(np.sqrt(count / config.max_points)))
+    return stride, [f"huge cloud: {count} pixels, subsampled with pixel stride {stride}"]
+
+
+def _voxelize(pts: FloatArray, rgb: npt.NDArray[np.uint8], voxel: float) -> tuple[FloatArray, FloatArray]:
+    if len(pts) == 0:
+        return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32)
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts.astype(np.float64)))
+    cloud.colors = o3d.utility.Vector3dVector(rgb.astype(np.float64) / 255.0)
+    down = cloud.voxel_down_sample(voxel)
+    return np.asarray(down.points, np.float32), np.asarray(down.colors, np.float32)
+
+
+def _find_plane(voxels: FloatArray, config: SegmentConfig) -> tuple[FloatArray, float, BoolArray] | None:
+    """RANSAC planes, largest first; the first roughly horizontal one with enough inliers wins."""
+    pitch = np.radians(config.camera_pitch_deg)
+    up = np.array([0.0, -np.cos(pitch), -np.sin(pitch)])  # world up seen from a camera pitched down
+    remaining = np.arange(len(voxels))
+    cos_max = np.cos(np.radians(config.max_tilt_deg))
+    rng = np.random.default_rng(0)
+    for _ in range(config.max_plane_tries):
+        if len(remaining) < config.min_plane_points:
+            return None
+        # Score on a random subset: the cost is points x iterations, and the plane is the same.
+        sample = remaining
+        if len(sample) > config.ransac_points:
+            sample = np.sort(rng.choice(remaining, config.ransac_points, replace=False))
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(voxels[sample].astype(np.float64)))
+        o3d.utility.random.seed(0)  # reproducible planes
+        model, idx = cloud.segment_plane(config.plane_distance, 3, config.ransac_iterations)
+        if len(idx) * len(remaining) / len(sample) < config.min_plane_points:
+            return None
+        normal = np.asarray(model[:3], np.float64)
+        scale = float(np.linalg.norm(normal))
+        normal, offset = normal / scale, float(model[3]) / scale
+        if offset < 0:  # orient the normal towards the camera (the origin): "above" is positive
+            normal, offset = -normal, -offset
+        if abs(float(normal @ up)) >= cos_max:
+            # Re-select the inliers among all voxels (RANSAC saw only the remaining ones), then refine
+            # the plane by least squares on them: the RANSAC sample of 3 points is only roughly right.
+            dist = np.abs(voxels @ normal.astype(np.float32) + np.float32(offset))
+            inliers = dist <= config.plane_distance
+            refined, offset = _refine_plane(voxels[inliers], normal)
+            dist = np.abs(voxels @ refined + np.float32(offset))
+            return refined, offset, dist <= config.plane_distance
+        normal32 = normal.astype(np.float32)
+        remaining = remaining[
+            np.abs(voxels[remaining] @ normal32 + np.float32(offset)) > config.plane_distance
+        ]
+    return None
+
+
+def _refine_plane(pts: FloatArray, normal: npt.NDArray[np.float64]) -> tuple[FloatArray, float]:
+    centre = pts.mean(axis=0, dtype=np.float64)
+    _, _, vt = np.linalg.svd(pts - centre, full_matrices=False)
+    refined = vt[2] if vt[2] @ normal > 0 else -vt[2]
+    return refined.astype(np.float32), float(-refined @ centre)
+
+
+def _plane_basis(normal: FloatArray) -> FloatArray:
+    """Two orthonormal in-plane axes (rows) for 2-D plane coordinates."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
+    e1 = np.cross(normal, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(normal, e1)
+    return np.stack([e1, e2]).astype(np.float32)
+
+
+def _hull_points(hull: ConvexHull, basis: FloatArray, normal: FloatArray, offset: float) -> FloatArray:
+    uv = hull.points[hull.vertices].astype(np.float32)
+    return (uv @ basis - np.float32(offset) * normal).astype(np.float32)
+
+
+def hull_distance(uv: npt.NDArray[np.floating], hull: ConvexHull) -> npt.NDArray[np.floating]:
+    """Signed distance-like value to a 2-D convex hull: ≤ 0 inside, the largest half-plane excess outside."""
+    eq = hull.equations
+    return (uv @ eq[:, :2].T + eq[:, 2]).max(axis=1)
+
+
+def _prism(
+    voxels: FloatArray,
+    normal: FloatArray,
+    offset: float,
+    basis: FloatArray,
+    hull: ConvexHull,
+    config: SegmentConfig,
+) -> tuple[BoolArray, BoolArray]:
+    """(above, inside): voxels in the height band within reach of the hull, and those inside it."""
+    height = voxels @ normal + np.float32(offset)
+    band = (height >= config.prism_min) & (height <= config.prism_max)
+    outside = np.full(len(voxels), np.inf, np.float32)
+    outside[band] = hull_distance(voxels[band] @ basis.T, hull)
+    return outside <= config.reach_margin, outside <= 0
+
+
+def _clusters(
+    scene: _Scene,
+    result: SegmentResult,
+    inside: BoolArray,
+    normal: FloatArray,
+    offset: float,
+    basis: FloatArray,
+    hull: ConvexHull,
+    config: SegmentConfig,
+) -> list[Candidate]:
+    pts, cols = result.above, result.above_colors
+    if not inside.any():
+        return []
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts.astype(np.float64)))
+    # DBSCAN with min_points=1 is exactly PCL's Euclidean cluster extraction.
+    labels = np.asarray(cloud.cluster_dbscan(config.cluster_tolerance, 1), dtype=np.int64)
+    keep = [lab for lab in range(labels.max() + 1) if (inside & (labels == lab)).any()]
+    if not keep:
+        return []
+    height = pts @ normal + np.float32(offset)
+    keep = [lab for lab in keep if height[inside & (labels == lab)].max() >= config.min_object_height]
+    masks = _pixel_masks(scene, [pts[inside & (labels == lab)] for lab in keep], normal, offset, config)
+    h, w = scene.frame.shape
+    roi_lo, roi_hi = np.asarray(config.roi_min), np.asarray(config.roi_max)
+    candidates = []
+    for lab, mask in zip(keep, masks, strict=False):
+        members = labels == lab
+        own, out = members & inside, members & ~inside
+        if not mask.any():
+            continue
+        flags: set[Flag] = set()
+        n = int(own.sum())
+        if n < config.min_cluster_size:
+            flags.add(Flag.TOO_SMALL)
+        if n > config.max_cluster_size:
+            flags.add(Flag.TOO_LARGE)
+        if int(out.sum()) >= config.reach_min_points:
+            flags.add(Flag.REACHES_OUTSIDE)
+        bbox = _bbox(mask)
+        b = config.border_px
+        near_roi = np.any(pts[own] <= roi_lo + config.voxel_size) or np.any(
+            pts[own] >= roi_hi - config.voxel_size
+        )
+        if bbox[0] <= b or bbox[1] <= b or bbox[2] >= w - b or bbox[3] >= h - b or near_roi:
+            flags.add(Flag.TOUCHES_BORDER)
+        centroid = pts[own].mean(axis=0)
+        candidates.append(
+            Candidate(
+                pts[own],
+                cols[own],
+                mask,
+                bbox,
+                (float(centroid[0]), float(centroid[1]), float(centroid[2])),
+                frozenset(flags),
+                pts[out],
+            )
+        )
+    return candidates
+
+
+def _pixel_masks(
+    scene: _Scene,
+    clusters: list[FloatArray],
+    normal: FloatArray,
+    offset: float,
+    config: SegmentConfig,
+) -> list[BoolArray]:
+    """Full-resolution masks: a pixel above the table joins a cluster when its point is near a cluster voxel.
+
+    Each cluster only looks at the pixels of its own projected bbox, so the cost follows object size.
+    Clusters are at least ``cluster_tolerance`` apart, so a pixel near two of them is rare: the first wins.
+    """
+    h, w = scene.frame.shape
+    owner = np.full((h, w), -1, np.int32)
+    reach = config.voxel_size + config.mask_radius  # voxel centroids sit inside the true extent
+    for i, pts in enumerate(clusters):
+        margin = int(np.ceil(scene.frame.intrinsics.fx * reach / max(float(pts[:, 2].min()), 0.05)))
+        box = pixel_box(scene.frame, pts, margin=margin)
+        if box is None:
+            continue
+        x0, y0, x1, y1 = box
+        window, ok = scene.window(box)
+        p = window[ok]
+        height = p @ normal + np.float32(offset)
+        on = (height >= config.mask_min_height) & (height <= config.prism_max)
+        on[on] = NearGrid(pts, config.mask_radius).contains(p[on])
+        local = owner[y0:y1, x0:x1]
+        claimed = local[ok]
+        claimed[on & (claimed < 0)] = i
+        local[ok] = claimed
+    return [owner == i for i in range(len(clusters))]
+
+
+class NearGrid:
+    """Which query points lie within ``radius`` of a point set, by a splatted occupancy grid.
+
+    For the tens of thousands of pixels in an object's bbox this is several times cheaper than k-d tree
+    queries; the distance is exact up to the cell size (radius / 3).
+    """
+
+    def __init__(self, points: FloatArray, radius: float, cells_per_radius: int = 3) -> None:
+        self.cell = radius / cells_per_radius
+        r = cells_per_radius
+        offsets = np.indices((2 * r + 1,) * 3).reshape(3, -1).T - r
+        offsets = offsets[np.sum(offsets**2, axis=1) <= r * r]
+        self.origin = points.min(axis=0) - (r + 1) * self.cell
+        idx = np.floor((points - self.origin) / self.cell).astype(np.int64)
+        self.grid = np.zeros(idx.max(axis=0) + r + 2, bool)
+        splat = (idx[:, None, :] + offsets[None]).reshape(-1, 3)
+        self.grid[splat[:, 0], splat[:, 1], splat[:, 2]] = True
+
+    def contains(self, query: FloatArray) -> BoolArray:
+        idx = np.floor((query - self.origin) / self.cell).astype(np.int64)
+        inside = np.all((idx >= 0) & (idx < self.grid.shape), axis=1)
+        out = np.zeros(len(query), bool)
+        good = idx[inside]
+        out[inside] = self.grid[good[:, 0], good[:, 1], good[:, 2]]
+        return out
+
+
+def pixel_box(frame: RGBDFrame, pts: FloatArray, margin: int = 0) -> tuple[int, int, int, int] | None:
+    """Pixel bbox (x0, y0, x1, y1) of 3-D points projected with the frame's intrinsics, clipped."""
+    pts = pts[pts[:, 2] > 1e-6] if len(pts) else pts
+    if len(pts) == 0:
+        return None
+    k = frame.intrinsics
+    u = k.fx * pts[:, 0] / pts[:, 2] + k.cx
+    v = k.fy * pts[:, 1] / pts[:, 2] + k.cy
+    x0, x1 = int(np.floor(u.min())) - margin, int(np.ceil(u.max())) + 1 + margin
+    y0, y1 = int(np.floor(v.min())) - margin, int(np.ceil(v.max())) + 1 + margin
+    x0, y0, x1, y1 = max(0, x0), max(0, y0), min(k.width, x1), min(k.height, y1)
+    if x1 <= x0 or y1 <= y0:
+        return None
+    return x0, y0, x1, y1
+
+
+def _bbox(mask: BoolArray) -> tuple[int, int, int, int]:
+    rows, cols = np.any(mask, axis=1), np.any(mask, axis=0)
+    y0, y1 = np.argmax(rows), len(rows) - np.argmax(rows[::-1])
+    x0, x1 = np.argmax(cols), len(cols) - np.argmax(cols[::-1])
+    return int(x0), int(y0), int(x1), int(y1)
+
+
+class StageTimer:
+    """Wall-clock and CPU milliseconds per named stage (CPU time is what a dedicated core would take)."""
+
+    def __init__(self) -> None:
+        self._wall, self._cpu = time.perf_counter(), time.process_time()
+        self.laps: dict[str, float] = {}
+        self.cpu_laps: dict[str, float] = {}
+
+    def lap(self, name: str) -> None:
+        wall, cpu = time.perf_counter(), time.process_time()
+        self.laps[name] = self.laps.get(name, 0.0) + (wall - self._wall) * 1000.0
+        self.cpu_laps[name] = self.cpu_laps.get(name, 0.0) + (cpu - self._cpu) * 1000.0
+        self._wall, self._cpu = wall, cpu
