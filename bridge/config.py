@@ -35,7 +35,8 @@ class ZenohSettings:
         conf = zenoh.Config.from_file(str(self.config_file)) if self.config_file else zenoh.Config()
         conf.insert_json5("mode", json.dumps(self.mode))
         conf.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
-        if self.listen:
+        # An empty list must reach Zenoh too: left out, Zenoh listens on tcp/[::]:0, every interface.
+        if self.listen or self.config_file is None:
             conf.insert_json5("listen/endpoints", json.dumps(self.listen))
         if self.connect:
             conf.insert_json5("connect/endpoints", json.dumps(self.connect))

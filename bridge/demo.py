@@ -33,6 +33,7 @@ from dialogue import machine
 from dialogue.machine import DialogueManager
 from dialogue.ports import LabelSimilarity, Ports
 from dialogue.script import CameraSource, Script
+from dialogue.templates import with_article
 
 log = logging.getLogger(__name__)
 MAX_EXCHANGES = 8
@@ -176,7 +177,7 @@ def _answer(manager: DialogueManager, truth: str) -> str | None:
     if state == machine.AWAITING_FEEDBACK:
         return "Yes." if manager.recognised == truth else f"No, it's {truth}."
     if state == machine.ASKING_NAME:
-        return f"It's a {truth}."
+        return f"It's {with_article(truth)}."
     if state == machine.CONFIRMING_LABEL:
         return "Yes." if manager.label == truth else "No."
     if state == machine.CONFIRMING_ALIAS:

@@ -92,7 +92,10 @@ class Node:
     def publisher(self, relative: str, *, drop_when_congested: bool = False) -> zenoh.Publisher:
         """A publisher; frames use ``drop_when_congested`` so a slow consumer never stalls the camera."""
         congestion = zenoh.CongestionControl.DROP if drop_when_congested else zenoh.CongestionControl.BLOCK
-        pub = self.session.declare_publisher(self.key(relative), congestion_control=congestion)
+        # Frames also go "express" (not batched): measured the best peak rate and p95 (docs/DEPLOYMENT.md).
+        pub = self.session.declare_publisher(
+            self.key(relative), congestion_control=congestion, express=drop_when_congested
+        )
         self._declared.append(pub)
         return pub
 

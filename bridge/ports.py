@@ -22,6 +22,7 @@ import zenoh
 from bridge import protocol
 from bridge.node import RemoteError, RequestTimeout, request
 from dialogue.ports import (
+    CollectPurpose,
     CollectRequest,
     CollectResult,
     CollectStatus,
@@ -135,16 +136,12 @@ class ZenohPerception(Client):
 
     def update_scene(self, message: dict[str, Any]) -> None:
         """Called for every ``vision/objects`` message."""
-        objects = message.get("objects", [])
+        objects = [o for o in message.get("objects", []) if _is_candidate(o)]
         focus = message.get("focus")
         scene = Scene(
             tuple(
-                SceneObject(
-                    str(o["track_id"]),
-                    moving=bool(o.get("moving")) or (len(objects) > 1 and o["track_id"] == focus),
-                )
+                SceneObject(str(o["track_id"]), moving=len(objects) > 1 and o["track_id"] == focus)
                 for o in objects
-                if not set(o.get("flags", [])) & {"hand", "border", "small"}
             )
         )
         with self._lock:
@@ -190,6 +187,8 @@ class ZenohPerception(Client):
             "timeout_s": collect.timeout_s,
             "track_id": collect.object_id,
             "preview": self.previews,
+            # learning waits for the user to bring the object; a recognition says at once that none is there
+            "wait_for_object": collect.purpose == CollectPurpose.LEARN,
         }
         try:
             reply = self.ask(protocol.VISION_COLLECT, payload, collect.timeout_s + self.grace)
@@ -207,6 +206,11 @@ class ZenohPerception(Client):
                 collect.request_id, status, views, int(reply.get("views", 0)), reply.get("message", "")
             )
         )
+
+
+def _is_candidate(obj: dict[str, Any]) -> bool:
+    """A tracked object in view: not an untracked blob (a hand alone, a speck), not a lost track."""
+    return obj.get("track_id") is not None and obj.get("points", 0) > 0 and obj.get("status") != "lost"
 
 
 class ZenohSpeech:

@@ -17,8 +17,9 @@ import json
 import logging
 import socket
 import tempfile
+import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,6 +29,7 @@ import zenoh
 from bridge import protocol
 from bridge.config import ZenohSettings
 from bridge.node import Node, wait_alive
+from bridge.nodes.camera import EMPTY_SCENE, CameraNode
 from bridge.nodes.memory import MemoryNode
 from bridge.ports import (
     Client,
@@ -51,7 +53,9 @@ ROBOT = "scripted"
 WORLD_SETTINGS = frozenset({"open_set", "similarity", "showing_frames"})
 STARTUP_TIMEOUT_S = 120.0
 SCENE_TIMEOUT_S = 20.0
-SCENE_FRAMES = 3
+SCENE_FRAMES = 2  # processed frames of the bare table before the user speaks
+CLEAR_FRAMES = 40  # at most, until vision has dropped the tracks of an object taken away
+APPEAR_FRAMES = 15  # at most, until vision tracks an object brought in
 
 
 @dataclass(frozen=True)
@@ -63,7 +67,10 @@ class TeachingConfig:
 class RobotService:
     """The robot's nodes in this process, reachable over Zenoh; one instance serves many scripts."""
 
-    def __init__(self, config: ServiceConfig, teaching: TeachingConfig | None = None) -> None:
+    def __init__(
+        self, config: ServiceConfig, teaching: TeachingConfig | None = None, *, paced: bool = True
+    ) -> None:
+        """``paced``: the camera waits for vision at every frame (scripted tests); the demo runs live."""
         self.config = config
         self.teaching = teaching or TeachingConfig()
         endpoint = f"tcp/127.0.0.1:{_free_port()}"
@@ -74,9 +81,15 @@ class RobotService:
         self._tmp = tempfile.TemporaryDirectory(prefix="apprentice-dialogues-")
         self._taught: dict[str, CollectedViews] = {}
         self._memories = 0
+        self._scene = config.scene
+        self.table = TableWatch(self.client)
         try:
-            for factory in factories(["camera", "vision", "nlu"], config):
-                node = factory(self.robot_session, ROBOT)
+            # Paced, every frame is processed, so a script sees the same views on any machine.
+            camera = CameraNode(
+                self.robot_session, ROBOT, scene=config.scene, rate_hz=config.rate_hz, paced=paced
+            )
+            others = [f(self.robot_session, ROBOT) for f in factories(["vision", "nlu"], config)]
+            for node in (camera, *others):
                 node.start()
                 self.nodes.append(node)
             for component in ("camera", "vision", "nlu"):
@@ -104,25 +117,50 @@ class RobotService:
             raise RuntimeError("the memory node did not come up")
         return path
 
-    def show(self, scene: str) -> None:
-        """Switch what the camera sees (raises PortError for a scene it cannot open)."""
-        Client(self.client, ROBOT, "camera").ask(protocol.CAMERA_SCENE, {"scene": scene}, timeout=120.0)
+    def show(self, scene: str, frames: int | None = None) -> None:
+        """Switch what the camera sees, for ``frames`` frames then the bare table when given
+        (raises PortError for a scene it cannot open); returns once vision sees the new scene.
+
+        Objects do not teleport: the old object is taken away (the bare table, until vision has
+        dropped its tracks) before the new one is brought, as a user would."""
+        if self._scene != EMPTY_SCENE:
+            self._switch(EMPTY_SCENE, None)
+            self.table.wait(lambda objects: not objects, CLEAR_FRAMES)
+        self._switch(scene, frames)
+        if scene == EMPTY_SCENE:
+            self.table.wait(lambda objects: True, SCENE_FRAMES)
+        else:
+            self.table.wait(lambda objects: any(_visible(o) for o in objects), APPEAR_FRAMES)
+
+    def _switch(self, scene: str, frames: int | None) -> None:
+        request: dict[str, Any] = {"scene": scene} if frames is None else {"scene": scene, "frames": frames}
+        Client(self.client, ROBOT, "camera").ask(protocol.CAMERA_SCENE, request, timeout=120.0)
+        self._scene = scene if frames is None else EMPTY_SCENE  # a limited showing ends on the table
 
     def teach(self, label: str, scene: str) -> int:
-        """Teach ``label`` from one showing of ``scene`` through camera → vision → memory."""
+        """Teach ``label`` from one showing of ``scene`` through camera → vision → memory.
+
+        The views of a scene are collected once per service: later scripts teaching from the same
+        scene reuse them (the paced camera would give the same views again, at the same cost)."""
+        views = self._taught.get(scene)
+        if views is None:
+            views = self._collect(scene)
+            self._taught[scene] = views
+        ZenohMemory(self.client, ROBOT, Timeouts()).learn(label, [views])
+        return len(views.features)
+
+    def _collect(self, scene: str) -> CollectedViews:
         self.show(scene)
         vision = Client(self.client, ROBOT, "vision")
         payload = {"request_id": 0, "count": self.teaching.views, "timeout_s": self.teaching.timeout_s}
         reply = vision.ask(protocol.VISION_COLLECT, payload, self.teaching.timeout_s + 10.0)
         if reply["features"] is None:
-            raise PortError("vision", f"no views of {scene} to teach {label!r} ({reply['status']})")
+            raise PortError("vision", f"no views of {scene} to teach from ({reply['status']})")
         features = protocol.decode_array(reply["features"], "features", ndim=2)
-        ZenohMemory(self.client, ROBOT, Timeouts()).learn(
-            label, [CollectedViews(features, reply["backbone"])]
-        )
-        return len(features)
+        return CollectedViews(features, reply["backbone"])
 
     def close(self) -> None:
+        self.table.close()
         if self._memory is not None:
             self._memory.close()
         for node in reversed(self.nodes):
@@ -131,6 +169,52 @@ class RobotService:
         self.client.close()
         self.robot_session.close()
         self._tmp.cleanup()
+
+
+class TableWatch:
+    """What vision reports on ``vision/objects``, for waiting until a scene change has taken effect."""
+
+    def __init__(self, client: zenoh.Session) -> None:
+        self._objects: list[dict[str, Any]] = []
+        self._frames = 0
+        self._changed = threading.Condition()
+        self._subscriber = client.declare_subscriber(
+            protocol.key(ROBOT, protocol.VISION_OBJECTS), lambda s: self._update(s.payload.to_bytes())
+        )
+
+    def _update(self, payload: bytes) -> None:
+        objects = json.loads(payload).get("objects", [])
+        with self._changed:
+            self._objects = [o for o in objects if o.get("track_id") is not None]
+            self._frames += 1
+            self._changed.notify_all()
+
+    def wait(self, done: Callable[[list[dict[str, Any]]], bool], frames: int) -> bool:
+        """Until a processed frame's tracked objects satisfy ``done``, for at most ``frames`` frames."""
+        with self._changed:
+            start = self._frames
+            ok = self._changed.wait_for(
+                lambda: self._frames > start and (done(self._objects) or self._frames - start >= frames),
+                SCENE_TIMEOUT_S,
+            )
+            if not ok:
+                log.warning("vision processed no frame within %.0f s", SCENE_TIMEOUT_S)
+            return ok and done(self._objects)
+
+    def close(self) -> None:
+        self._subscriber.undeclare()
+
+
+def visible_objects(message: dict[str, Any]) -> dict[str, Any]:
+    """A ``vision/objects`` message with only the tracked objects seen in this frame.
+
+    Vision also reports untracked candidates (track_id null) and lost tracks (0 points) while it
+    waits to drop them; to the dialogue neither is an object on the table."""
+    return {**message, "objects": [o for o in message.get("objects", []) if _visible(o)]}
+
+
+def _visible(obj: dict[str, Any]) -> bool:
+    return obj.get("track_id") is not None and int(obj.get("points") or 0) > 0
 
 
 class ScriptedWorld:
@@ -148,11 +232,11 @@ class ScriptedWorld:
         learner = LearnerConfig()
         if settings.get("open_set") is False:
             learner = dataclasses.replace(learner, unknown_threshold=float("inf"))
+        self.showing_frames = _showing_frames(settings)
         service.fresh_memory(learner)
         for item in script.knowledge:
             service.teach(label_of(item.label), _scene(item.source))
-        service.show(_scene(script.camera))
-        self._shown = time.time()
+        service.show(_scene(script.camera), self._frames_of(script.camera))
         client, timeouts = service.client, Timeouts()
         self.perception = ZenohPerception(client, ROBOT, timeouts)
         self._ports = Ports(
@@ -178,26 +262,21 @@ class ScriptedWorld:
         self._subscribers = [
             client.declare_subscriber(
                 protocol.key(ROBOT, protocol.VISION_OBJECTS),
-                lambda s: self.perception.update_scene(json.loads(s.payload.to_bytes())),
+                lambda s: self.perception.update_scene(visible_objects(json.loads(s.payload.to_bytes()))),
             ),
             client.declare_subscriber(
                 protocol.key(ROBOT, protocol.VISION_PROGRESS),
                 lambda s: self.perception.progress(json.loads(s.payload.to_bytes())),
             ),
         ]
-        self._wait_for_scene(self._shown)
+        self.service.table.wait(lambda objects: True, 1)  # the manager's scene is current
 
     def show(self, camera: CameraSource) -> None:
-        self.service.show(_scene(camera))
-        self._wait_for_scene(time.time())
+        self.service.show(_scene(camera), self._frames_of(camera))
 
-    def _wait_for_scene(self, after: float) -> None:
-        """Until vision has processed a few frames of the new scene (tracks need them to settle)."""
-        for _ in range(SCENE_FRAMES):
-            if not self.perception.wait_for_frame(after, SCENE_TIMEOUT_S):
-                log.warning("vision processed no frame of the new scene within %.0f s", SCENE_TIMEOUT_S)
-                return
-            after = self.perception.last_stamp
+    def _frames_of(self, camera: CameraSource) -> int | None:
+        """``showing_frames``: an object is shown for that many frames, then taken away."""
+        return None if camera.empty else self.showing_frames
 
     def close(self) -> None:
         for subscriber in self._subscribers:
@@ -210,6 +289,13 @@ def world_factory(service: RobotService, similarity: LabelSimilarity | None) -> 
         return ScriptedWorld(service, script, similarity)
 
     return make
+
+
+def _showing_frames(settings: dict[str, Any]) -> int | None:
+    value = settings.get("showing_frames")
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+        raise ScriptError(f"showing_frames must be a whole number of frames >= 1, got {value!r}")
+    return value
 
 
 def _scene(source: CameraSource) -> str:

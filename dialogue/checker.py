@@ -26,6 +26,7 @@ from dialogue.ports import Ports
 from dialogue.script import CameraSource, Expected, Script, Turn, label_of
 
 log = logging.getLogger(__name__)
+AWAIT_OBJECT_S = 2.0  # no view for this long while learning: the robot waits for the object
 
 
 class ScriptWorld(Protocol):
@@ -173,7 +174,10 @@ def _settle(
     limit_s: float,
     quiet_s: float,
 ) -> None:
-    """Let in-flight work finish: until the wanted number of lines came and then ``quiet_s`` of silence."""
+    """Let in-flight work finish: until the wanted number of lines came and then ``quiet_s`` of silence.
+
+    A learning collection that has seen no view for ``AWAIT_OBJECT_S`` is waiting for the user to show
+    the object, which is the script's next event: the checker goes on instead of waiting it out."""
     manager.tick()
     if synchronous:
         return
@@ -184,7 +188,8 @@ def _settle(
         now = time.monotonic()
         if len(recorder.said) != last_count:
             last_count, last_change = len(recorder.said), now
-        if last_count >= wanted and not manager.busy and now - last_change >= quiet_s:
+        waiting = manager.awaiting_object and now - last_change >= AWAIT_OBJECT_S
+        if last_count >= wanted and now - last_change >= quiet_s and (not manager.busy or waiting):
             return
         time.sleep(0.01)
 

@@ -27,7 +27,8 @@ class DialogueConfig:
     alias_similarity: float = 0.7  # label similarity from which "is a cup the same as the mug?" is asked
     confirm_labels: bool = True  # ask "Did you say X?" before learning (the paper always does)
     max_misunderstandings: int = 2  # out-of-scope inputs in a row before help is offered
-    max_name_attempts: int = 3  # rejected names in a row before the robot gives up
+    max_name_attempts: int = 3  # rejected or missing names in a row before the robot gives up
+    bare_name_confidence: float = 0.5  # asked for a name, a bare noun phrase beats an intent less sure
     templates: str | None = None  # path of a templates YAML file; None = dialogue/templates.yml
 
     def __post_init__(self) -> None:

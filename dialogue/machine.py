@@ -101,10 +101,18 @@ NEEDS = {
     Intent.FORGET: ("memory",),
     Intent.LIST_KNOWN: ("memory",),
 }
+MIN_LOOK_AGAIN_S = 1.0  # less time left than this: no new collection while waiting for the object
 WATCHDOG_GRACE_S = 2.0  # perception reports its own time-out first; this only catches a silent one
 MAX_LABEL_CHARS = 60
 _DETERMINERS = re.compile(r"^(?:(?:a|an|the|this|that|my|your|some)\s+)+")
 _BARE_NAME = re.compile(r"^[^\W\d_]+(?:[ '\-][^\W\d_]+){0,3}$")
+# Intents that, where a name was asked for, are an attempt at answering it (with or without a name);
+# the others (help, greet, list, cancel, goodbye, out of scope) are handled as themselves anywhere.
+NAME_ANSWERS = frozenset(
+    {Intent.REQUEST_LEARN, Intent.REJECT, Intent.CONFIRM, Intent.RECOGNIZE, Intent.FORGET}
+)
+# Intents a bare noun phrase ("Soda can.") is taken as a name for, however sure the NLU is.
+NAMING_INTENTS = frozenset({Intent.REQUEST_LEARN, Intent.OUT_OF_SCOPE})
 
 
 def _t(trigger: str, source: str | list[str], dest: str | None, **callbacks: Any) -> dict[str, Any]:
@@ -115,7 +123,16 @@ def _t(trigger: str, source: str | list[str], dest: str | None, **callbacks: Any
 def _label_given(trigger: str, source: str | list[str]) -> list[dict[str, Any]]:
     """What happens once the user has named the object: confirm it, ask about a similar label, or learn."""
     return [
-        _t(trigger, source, ASKING_NAME, prepare="take_label", unless="has_label", after="ask_name"),
+        _t(
+            trigger,
+            source,
+            IDLE,
+            prepare="take_label",
+            unless="has_label",
+            conditions="names_exhausted",
+            after="give_up_names",
+        ),
+        _t(trigger, source, ASKING_NAME, unless="has_label", after="ask_name"),
         _t(trigger, source, IDLE, conditions="names_exhausted", after="give_up_names"),
         _t(trigger, source, CONFIRMING_LABEL, conditions="must_confirm", after="ask_did_you_say"),
         _t(trigger, source, CONFIRMING_ALIAS, conditions="has_similar_known", after="ask_same_as"),
@@ -177,7 +194,6 @@ TRANSITIONS: list[dict[str, Any]] = [
     *_label_given(Intent.REQUEST_LEARN, [IDLE, AWAITING_FEEDBACK]),
     # --- naming -----------------------------------------------------------------------------------------
     *_label_given(NAME, ASKING_NAME),
-    _t(Intent.CONFIRM, ASKING_NAME, None, after="ask_name"),
     _t(Intent.CONFIRM, CONFIRMING_LABEL, CONFIRMING_ALIAS, conditions="has_similar_known",
        after="ask_same_as"),
     _t(Intent.CONFIRM, CONFIRMING_LABEL, LEARNING, after="start_learning"),
@@ -202,6 +218,7 @@ TRANSITIONS: list[dict[str, Any]] = [
     *_learning_ends(VIEWS_LOST, OBJECT_LOST),  # lost again: perception already waited for it
     _t(VIEWS_AMBIGUOUS, LEARNING, CHOOSING_OBJECT, unless="has_views", after="ask_which_for_learning"),
     *_learning_ends(VIEWS_AMBIGUOUS),
+    _t(VIEWS_NONE, [LEARNING, OBJECT_LOST], None, conditions="still_waiting", after="look_again"),
     *_learning_ends(VIEWS_NONE),
     *_learning_ends(VIEWS_TIMEOUT),
     # --- forgetting -------------------------------------------------------------------------------------
@@ -231,6 +248,7 @@ class DialogueManager:
     _scene: Scene | None
     _kept_views: list[object]
     _kept_count: int
+    _deadline: float | None  # until when the user may still show the object being learned
     _progress: tuple[int, int]
 
     def __init__(
@@ -252,6 +270,7 @@ class DialogueManager:
         self._queue: deque[Callable[[], object]] = deque()
         self._draining = False
         self._request_seq = 0
+        self._request_progressed = False  # the collection in flight has reported a view
         self._request: CollectRequest | None = None
         self._misunderstandings = 0
         self._reset_episode()
@@ -310,6 +329,14 @@ class DialogueManager:
     def busy(self) -> bool:
         """True while a view collection is in flight (its completion will come back as an event)."""
         return self._request is not None
+
+    @property
+    def awaiting_object(self) -> bool:
+        """True while learning waits for the user to show the object: a collection without a view yet."""
+        request = self._request
+        return (
+            request is not None and request.purpose == CollectPurpose.LEARN and not self._request_progressed
+        )
 
     def next_deadline(self) -> float | None:
         return self.timers.next_deadline()
@@ -387,11 +414,13 @@ class DialogueManager:
         intent = Intent.parse(str(understood.intent))
         label = clean_label(understood.entity)
         trigger = str(intent)
-        if self.state == ASKING_NAME and intent in (Intent.REQUEST_LEARN, Intent.REJECT, Intent.OUT_OF_SCOPE):
-            if label is None and intent == Intent.OUT_OF_SCOPE and _BARE_NAME.match(text.rstrip(".!?")):
-                label = clean_label(text)  # "Soda can." answering "could you say just the name?"
-            if label is not None or intent == Intent.REQUEST_LEARN:
-                trigger = NAME
+        if self.state == ASKING_NAME:
+            label = label or self._bare_name(intent, understood.confidence, text)
+            if label is not None or intent in NAME_ANSWERS:
+                trigger = NAME  # an answer to "what is it?", counted when it holds no name
+        elif intent == Intent.CONFIRM and label is not None and label != self._proposed():
+            # "It's mug." is a statement of the name, not a yes to what the robot proposed.
+            trigger = str(Intent.REQUEST_LEARN if self.state == IDLE else Intent.REJECT)
         if intent != Intent.OUT_OF_SCOPE:
             self._misunderstandings = 0
         missing = [c for c in NEEDS.get(intent, ()) if c in self.down]
@@ -399,6 +428,18 @@ class DialogueManager:
             self._say("component_unavailable", component=missing[0])
         elif not self._fire_event(trigger, label=label):
             self._say_unexpected()
+
+    def _bare_name(self, intent: Intent, confidence: float, text: str) -> str | None:
+        """A bare noun phrase ("Soda can.") answering "what is it?", unless the NLU is sure it is more."""
+        if not _BARE_NAME.match(text.rstrip(".!?")):
+            return None
+        if intent in NAMING_INTENTS or confidence < self.config.bare_name_confidence:
+            return clean_label(text)
+        return None
+
+    def _proposed(self) -> str | None:
+        """The label the robot's pending question put forward ("It's a shampoo.", "Did you say soda?")."""
+        return {AWAITING_FEEDBACK: self.recognised, CONFIRMING_LABEL: self.label}.get(self.state)
 
     def _say_unexpected(self) -> None:
         key = {
@@ -416,6 +457,7 @@ class DialogueManager:
 
     def _handle_progress(self, progress: ViewsProgress) -> None:
         if self._request is not None and progress.request_id == self._request.request_id:
+            self._request_progressed = True
             self._progress = (self._kept_count + max(0, progress.collected), self.config.learn_views)
             self._fire_event(VIEWS_PROGRESS)
 
@@ -508,6 +550,10 @@ class DialogueManager:
     def has_views(self, event: EventData) -> bool:
         return self._kept_count > 0
 
+    def still_waiting(self, event: EventData) -> bool:
+        """Perception saw no object yet, but the user still has time to show it."""
+        return self._deadline is not None and self._deadline - self.clock() >= MIN_LOOK_AGAIN_S
+
     def enough_views(self, event: EventData) -> bool:
         return self._kept_count >= max(1, self.config.min_learn_views)
 
@@ -521,7 +567,10 @@ class DialogueManager:
     # --- preparations (named in the table; run before the conditions) -----------------------------------
 
     def take_label(self, event: EventData) -> None:
+        """The name the user gave; an answer without one counts as a failed attempt at naming."""
         self.label = event.kwargs.get("label")
+        if self.label is None:
+            self._name_attempts += 1
 
     def count_rejection(self, event: EventData) -> None:
         self._name_attempts += 1
@@ -659,7 +708,14 @@ class DialogueManager:
         self._reject_recognised()
         self._say("show_me", label=self.label)
         self._kept_views, self._kept_count = [], 0
+        self._deadline = self.clock() + self.config.views_timeout_s
         self._collect(CollectPurpose.LEARN, self.config.learn_views, self.config.views_timeout_s)
+
+    def look_again(self, event: EventData) -> None:
+        """Collect again until the deadline: perception gives up on an empty table sooner than the user."""
+        assert self._deadline is not None
+        remaining = max(1, self.config.learn_views - self._kept_count)
+        self._collect(CollectPurpose.LEARN, remaining, self._deadline - self.clock())
 
     def publish_progress(self, event: EventData) -> None:
         collected, total = self._progress
@@ -671,6 +727,7 @@ class DialogueManager:
     def ask_to_show_again(self, event: EventData) -> None:
         self._say("object_lost", label=self.label)
         remaining = max(1, self.config.learn_views - self._kept_count)
+        self._deadline = self.clock() + self.config.reappear_timeout_s
         self._collect(CollectPurpose.LEARN, remaining, self.config.reappear_timeout_s)
 
     def finish_learning(self, event: EventData) -> None:
@@ -740,6 +797,7 @@ class DialogueManager:
         self._scene = None
         self._kept_views = []
         self._kept_count = 0
+        self._deadline = None
         self._progress = (0, self.config.learn_views)
 
     def _reject_recognised(self) -> None:
@@ -782,6 +840,7 @@ class DialogueManager:
         self._purpose = purpose
         self._request_seq += 1
         self._request = CollectRequest(self._request_seq, purpose, n_views, timeout_s, object_id)
+        self._request_progressed = False
         self.timers.arm("views", timeout_s + WATCHDOG_GRACE_S)
         self.ports.perception.start_collect(self._request)
 

@@ -89,9 +89,9 @@ class FeatureSet:
     def build(
         cls,
         features: npt.ArrayLike,
-        labels: Sequence[str],
-        instances: Sequence[object],
-        sessions: Sequence[object],
+        labels: Sequence[str] | npt.NDArray[np.str_],
+        instances: Sequence[object] | npt.NDArray[Any],
+        sessions: Sequence[object] | npt.NDArray[Any],
     ) -> FeatureSet:
         x = np.asarray(features, dtype=np.float32)
         if x.ndim != 2 or not len(labels) == len(instances) == len(sessions) == len(x):

@@ -3,12 +3,13 @@
 Every noun phrase is analysed; a phrase is kept when it is the predicate of "be" ("this is *a box*"),
 the object of a teaching verb ("learn *the tea kettle*", "call this *a sponge*"), or hangs off "of"
 ("get rid of *the whisk*"). Phrases joined by "of" become one entity ("a box of cookies"), and
-determiners, possessives and pronouns are dropped. Two repairs of the small model's known misparses,
-both grammatical rules rather than word lists (measured in docs/NLU.md):
+determiners, possessives and pronouns are dropped. Repairs of the small model's known misparses are
+grammatical rules rather than word lists (measured in docs/NLU.md):
 
 * a *modal* that governs no verb is a noun: English modals always head a verb chain, so "can" tagged
   MD but not attached as ``aux`` ("this is a soda can", "a paint can") is read as the phrase's head;
-* adjacent nominal siblings are one compound ("a trash can" parsed as two ``attr`` of "is").
+* adjacent nominal siblings are one compound ("a trash can" parsed as two ``attr`` of "is");
+* a sentence-initial teaching verb parsed as an adjective is the imperative ("delete banana").
 """
 
 from __future__ import annotations
@@ -104,8 +105,7 @@ def _anchored(token: Token) -> bool:
         return head.dep_ == "prep" and head.head.pos_ in ("VERB", "ADJ", "AUX")
     if dep == "pobj" and head.lower_ in _ANCHORING_PREPOSITIONS:
         return any(_teaching(a) for a in head.ancestors)
-    # "delete banana": the parser read the imperative verb as an adjective of the noun.
-    return any(_teaching(c) and c.dep_ in ("amod", "compound") for c in token.lefts)
+    return any(_misread_imperative(c) for c in token.lefts)
 
 
 def _dep(token: Token) -> str:
@@ -116,6 +116,13 @@ def _dep(token: Token) -> str:
 
 def _teaching(token: Token) -> bool:
     return token.lemma_.lower() in TEACHING_VERBS or token.lower_ in TEACHING_VERBS
+
+
+def _misread_imperative(token: Token) -> bool:
+    """ "delete banana": a sentence-initial teaching verb that the parser made a modifier of the noun
+    (not "a name tag", where the modifier follows a determiner)."""
+    first = token.i == 0 or token.doc[token.i - 1].pos_ in ("INTJ", "PUNCT")
+    return first and _teaching(token) and token.dep_ in ("amod", "compound")
 
 
 def _negated(token: Token) -> bool:
@@ -168,6 +175,6 @@ def _kept(token: Token) -> bool:
         token.dep_ not in _DROPPED_DEPS
         and token.pos_ not in ("PRON", "PUNCT", "DET", "INTJ")
         and token.tag_ not in ("PRP$", "WP", "WDT", "DT")
-        and not _teaching(token)
+        and not _misread_imperative(token)
         and any(c.isalnum() for c in token.text)
     )

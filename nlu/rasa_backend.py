@@ -19,7 +19,7 @@ from nlu import rasa_training
 from nlu.backend import NLUBackend, NLUError
 from nlu.config import NLUConfig
 from nlu.corpus import Example
-from nlu.rasa_env import locate
+from nlu.rasa_env import RasaUnavailable, locate
 from nlu.rasa_server import RasaServer, ServerDied
 from nlu.result import IntentScore
 
@@ -56,9 +56,13 @@ class RasaBackend(NLUBackend):
             return config.threshold
         if rasa.threshold_folds < 2:
             return rasa.fallback_threshold
-        return rasa_training.calibrated_threshold(
-            self.env, config.train_file, rasa.config_file, rasa.threshold_folds, rasa.train_timeout_s
-        )
+        try:
+            return rasa_training.calibrated_threshold(
+                self.env, config.train_file, rasa.config_file, rasa.threshold_folds, rasa.train_timeout_s
+            )
+        except RasaUnavailable as exc:  # the served model is still good: keep it, with the fixed threshold
+            log.warning("Rasa threshold calibration failed, using %.2f: %s", rasa.fallback_threshold, exc)
+            return rasa.fallback_threshold
 
     def rank(self, texts: Sequence[str], docs: Sequence[Doc]) -> list[list[IntentScore]]:
         return [self._rank_one(text) for text in texts]

@@ -67,7 +67,9 @@ def calibrated_threshold(
     examples = corpus.load(train_file)
     rankings = cross_validate(env, examples, config_file, folds, timeout_s)
     threshold = fallback.calibrate(rankings, [ex.intent for ex in examples])
-    cache.write_text(json.dumps({"threshold": threshold, "folds": folds}))
+    partial = cache.with_suffix(f".{os.getpid()}.partial")
+    partial.write_text(json.dumps({"threshold": threshold, "folds": folds}))
+    os.replace(partial, cache)
     log.info("Rasa out-of-scope threshold calibrated on %d folds: %.2f", folds, threshold)
     return threshold
 

@@ -434,14 +434,14 @@ class HandmadeExtractor(FeatureExtractor):
         return out
 
 
-def collinearity(features: FloatArray, max_rows: int = 2000) -> dict[str, float]:
+def collinearity(features: npt.ArrayLike, max_rows: int = 2000) -> dict[str, float]:
     """How much the features point one way, as the learner sees them (L2-normalised, uncentred).
 
     ``mean_cosine``: mean pairwise cosine similarity (near 1 for random-init ResNets: distances then
     mostly measure brightness); ``effective_dim``: participation ratio ``(Σλ)² / Σλ²`` of the second
     moment's eigenvalues (1 when every vector is the same direction).
     """
-    x = np.asarray(features[:max_rows], dtype=np.float64)
+    x = np.asarray(features, dtype=np.float64)[:max_rows]
     x = x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-12)
     n = len(x)
     if n < 2:

@@ -166,13 +166,15 @@ class VisionPipeline:
             else:  # held by a hand, occluded or cut: back-project the tracked shape
                 coeffs = plane.coefficients if plane is not None else None
                 mask = mask_from_points(frame, state.points, coeffs, self.config.preprocess, state.colors)
-            flags = self._flags(frame, cand, state, mask)
+            # What the matched cluster has beyond the object (a hand holding it) is reported on its own.
+            rest = cand.mask & ~mask if cand is not None and not state.clean else None
+            attached = rest is not None and int(rest.sum()) >= self.config.preprocess.min_mask_pixels
+            flags = self._flags(frame, cand, state, mask, attached)
             reports.append(self._report(state.track_id, state.status.value, mask, state.position, flags))
             if cand is None:
                 continue
             used.add(state.candidate)
-            rest = cand.mask & ~mask  # what holds the object (a hand): reported on its own, untracked
-            if not state.clean and rest.sum() >= self.config.preprocess.min_mask_pixels:
+            if attached and rest is not None:
                 hand = set(cand.flags) | {Flag.ATTACHED}
                 reports.append(self._report(None, "untracked", rest, cand.centroid, hand))
         for i, cand in enumerate(candidates):
@@ -181,12 +183,12 @@ class VisionPipeline:
         return reports
 
     def _flags(
-        self, frame: RGBDFrame, cand: Candidate | None, state: TrackState, mask: BoolArray
+        self, frame: RGBDFrame, cand: Candidate | None, state: TrackState, mask: BoolArray, attached: bool
     ) -> set[Flag]:
         """A clean cluster's flags are the object's; a merged one's describe the whole cluster: recompute."""
         if cand is not None and state.clean:
             return set(cand.flags)
-        flags = {Flag.ATTACHED} if cand is not None else set()
+        flags = {Flag.ATTACHED} if attached else set()
         if mask.any():
             x0, y0, x1, y1 = _bbox(mask)
             h, w = frame.shape

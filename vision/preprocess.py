@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 
 from vision.frame import RGBDFrame
 from vision.normals import normals_image
-from vision.segment import backproject
+from vision.segment import backproject, clean_mask
 
 BoolArray = npt.NDArray[np.bool_]
 FloatArray = npt.NDArray[np.float32]
@@ -43,7 +43,7 @@ class PreprocessConfig:
     # view acceptance
     min_mask_pixels: int = 150
     min_visible: float = 0.6  # share of the object's model seen in the scene
-    min_shape_iou: float = 0.6  # with the previous frame's mask, both normalised to their own squares
+    max_shape_change: float = 0.3  # of the mask's principal extents since the previous frame
     max_area_change: float = 0.4
 
 
@@ -108,28 +108,6 @@ def mask_from_points(
     return clean_mask(mask, config.morphology)
 
 
-def clean_mask(mask: BoolArray, radius: int) -> BoolArray:
-    """Close small gaps (missing depth, voxel sampling), fill holes, drop islands < 10 % of the largest."""
-    if not mask.any():
-        return mask
-    box = _bbox(mask)
-    pad = radius + 1
-    x0, y0 = max(0, box[0] - pad), max(0, box[1] - pad)
-    x1, y1 = min(mask.shape[1], box[2] + pad), min(mask.shape[0], box[3] + pad)
-    local = mask[y0:y1, x0:x1]
-    if radius > 0:
-        disk = ndimage.generate_binary_structure(2, 1)
-        local = ndimage.binary_closing(np.pad(local, pad), disk, iterations=radius)[pad:-pad, pad:-pad]
-    local = ndimage.binary_fill_holes(local)
-    labels, n = ndimage.label(local)
-    if n > 1:
-        sizes = np.bincount(labels.ravel())[1:]
-        local = np.isin(labels, np.nonzero(sizes >= 0.1 * sizes.max())[0] + 1)
-    out = np.zeros_like(mask)
-    out[y0:y1, x0:x1] = local
-    return out
-
-
 def square_box(mask: BoolArray, margin: float) -> tuple[int, int, int]:
     """(x0, y0, side): the mask's bbox made square around its centre, plus a margin on each side."""
     x0, y0, x1, y1 = _bbox(mask)
@@ -158,10 +136,14 @@ def fade_weights(mask: BoolArray, width: float) -> FloatArray:
 
 
 def blend_to_mean(image: npt.NDArray[np.uint8], alpha: FloatArray) -> npt.NDArray[np.uint8]:
-    """Fade the background into the ImageNet mean colour with the weights of :func:`fade_weights`."""
-    mean = np.asarray(IMAGENET_MEAN, np.float32)
-    blended = alpha[..., None] * (image.astype(np.float32) - mean) + mean
-    return np.clip(np.rint(blended), 0, 255).astype(np.uint8)
+    """Fade the background into the ImageNet mean colour with the weights of :func:`fade_weights`.
+
+    Fixed-point (weights in 1/256): the same image to one grey level, several times faster than floats.
+    """
+    weight = np.rint(alpha * 256.0).astype(np.uint16)[..., None]
+    mean = np.asarray(IMAGENET_MEAN, np.uint16)
+    blended = (weight * image + (256 - weight) * mean + 128) >> 8
+    return blended.astype(np.uint8)
 
 
 def _resize(image: npt.NDArray[np.uint8], size: int) -> npt.NDArray[np.uint8]:
@@ -205,11 +187,15 @@ def make_view(
 
 
 class ViewGate:
-    """Accepts a view only when the mask is stable and the object is mostly visible; says why not."""
+    """Accepts a view only when the mask is stable and the object is mostly visible; says why not.
+
+    Stable: the area and the mask's extents along its own principal axes (rotation-invariant, so an
+    object the user turns stays stable) changed little since the previous frame.
+    """
 
     def __init__(self, config: PreprocessConfig) -> None:
         self.config = config
-        self._previous: tuple[int, BoolArray, int] | None = None  # track id, normalised mask, area
+        self._previous: tuple[int, FloatArray, int] | None = None  # track id, principal extents, area
 
     def reset(self) -> None:
         self._previous = None
@@ -217,8 +203,8 @@ class ViewGate:
     def judge(self, track_id: int, mask: BoolArray, visible: float, partial: bool) -> tuple[bool, str]:
         cfg = self.config
         area = int(mask.sum())
-        shape = _resize_mask(crop(mask, square_box(mask, 0.0), False), 48) if area else mask[:0, :0]
-        previous, self._previous = self._previous, (track_id, shape, area)
+        extents = principal_extents(mask)
+        previous, self._previous = self._previous, (track_id, extents, area)
         if area < cfg.min_mask_pixels:
             return False, f"mask too small ({area} px)"
         if partial:
@@ -230,15 +216,22 @@ class ViewGate:
         change = abs(area - previous[2]) / max(previous[2], 1)
         if change > cfg.max_area_change:
             return False, f"mask unstable (area changed {change:.0%})"
-        iou = _iou(shape, previous[1])
-        if iou < cfg.min_shape_iou:
-            return False, f"mask unstable (shape IoU {iou:.2f} with the previous frame)"
+        shape_change = float(np.max(np.abs(extents - previous[1]) / np.maximum(previous[1], 1.0)))
+        if shape_change > cfg.max_shape_change:
+            return False, f"mask unstable (shape changed {shape_change:.0%})"
         return True, "stable and visible"
 
 
-def _iou(a: BoolArray, b: BoolArray) -> float:
-    union = np.logical_or(a, b).sum()
-    return float(np.logical_and(a, b).sum() / union) if union else 0.0
+def principal_extents(mask: BoolArray) -> FloatArray:
+    """Standard deviations (pixels) of the mask along its principal axes, largest first."""
+    if not mask.any():
+        return np.zeros(2, np.float32)
+    x0, y0, x1, y1 = _bbox(mask)
+    v, u = np.nonzero(mask[y0:y1, x0:x1])
+    if len(u) < 3:
+        return np.zeros(2, np.float32)
+    cov = np.cov(np.stack([u, v]).astype(np.float64))
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[::-1], 0.0)).astype(np.float32)
 
 
 def _bbox(mask: BoolArray) -> tuple[int, int, int, int]:

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 import open3d as o3d
+from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
 from vision.frame import RGBDFrame
@@ -73,16 +74,23 @@ class SegmentConfig:
     camera_pitch_deg: float = 35.0  # how far the head camera looks down; sets "up" in the camera frame
     max_tilt_deg: float = 30.0  # a "roughly horizontal" plane's normal is within this of up
     min_plane_points: int = 300  # voxels
-    prism_min: float = 0.01
+    # Heights above the plane are judged against the depth noise sigma(z) = a + b (z - z0)^2 (the Kinect
+    # model of Nguyen et al. 2012, also the synthetic sensor's): RACE's fixed 1 cm prism floor misses
+    # objects under 1.5 cm (scissors lying flat) yet lets far, noisy floor through.
+    depth_noise: tuple[float, float, float] = (0.0012, 0.0019, 0.4)  # a, b, z0
+    prism_min: float = 0.005  # the prism starts at max(prism_min, prism_sigmas * sigma(z))
+    prism_sigmas: float = 3.0
     prism_max: float = 0.6
-    mask_min_height: float = 0.005  # pixels this high join a cluster's mask (the prism's 1 cm cuts its foot)
-    min_object_height: float = 0.025  # flatter clusters are plane noise (a far, noisy floor), not objects
+    mask_min_height: float = 0.004  # pixels join a cluster's mask from max(this, 2 sigma(z)) up
+    min_object_height: float = 0.008  # a cluster lower than max(this, 5 sigma(z)) is plane noise
+    object_sigmas: float = 5.0
     reach_margin: float = 0.12  # points this far outside the hull are clustered too (hand/arm test)
     reach_min_points: int = 8  # voxels outside the hull that make a cluster reach outside
     cluster_tolerance: float = 0.03
     min_cluster_size: int = 10
     max_cluster_size: int = 10_000
     mask_radius: float = 0.012  # full-res pixel joins a cluster within this of one of its voxels
+    morphology: int = 2  # closing radius of the masks, pixels (then holes are filled: a plate's inside)
     border_px: int = 2
 
 
@@ -103,6 +111,7 @@ class Candidate:
     bbox: tuple[int, int, int, int]  # x0, y0, x1, y1 (inclusive-exclusive) in pixels
     centroid: tuple[float, float, float]
     flags: frozenset[Flag] = frozenset()
+    # voxels of the cluster outside the table hull: the arm of a hand reaching in
     outside_points: FloatArray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
 
     @property
@@ -213,7 +222,7 @@ def _segment(frame: RGBDFrame, config: SegmentConfig) -> SegmentResult:
     result.above, result.above_colors = voxels[above], colors[above]
     result.counts["cluster"] = len(result.above)
     timer.lap("hull_prism")
-    result.candidates = _clusters(scene, result, inside[above], normal, offset, basis, hull, config)
+    result.candidates = _clusters(scene, result, inside[above], normal, offset, config)
     timer.lap("cluster")
     if not result.candidates:
         result.status, result.message = SegmentStatus.NO_OBJECTS, "a plane, but nothing on it"
@@ -318,7 +327,8 @@ def _prism(
 ) -> tuple[BoolArray, BoolArray]:
     """(above, inside): voxels in the height band within reach of the hull, and those inside it."""
     height = voxels @ normal + np.float32(offset)
-    band = (height >= config.prism_min) & (height <= config.prism_max)
+    floor = noise_floor(voxels[:, 2], config.prism_min, config.prism_sigmas, config)
+    band = (height >= floor) & (height <= config.prism_max)
     outside = np.full(len(voxels), np.inf, np.float32)
     outside[band] = hull_distance(voxels[band] @ basis.T, hull)
     return outside <= config.reach_margin, outside <= 0
@@ -330,10 +340,9 @@ def _clusters(
     inside: BoolArray,
     normal: FloatArray,
     offset: float,
-    basis: FloatArray,
-    hull: ConvexHull,
     config: SegmentConfig,
 ) -> list[Candidate]:
+    """Euclidean clusters of the voxels above the table that have a part inside the hull, with flags."""
     pts, cols = result.above, result.above_colors
     if not inside.any():
         return []
@@ -344,7 +353,11 @@ def _clusters(
     if not keep:
         return []
     height = pts @ normal + np.float32(offset)
-    keep = [lab for lab in keep if height[inside & (labels == lab)].max() >= config.min_object_height]
+    keep = [
+        lab
+        for lab in keep
+        if _tall_enough(pts[inside & (labels == lab)], height[inside & (labels == lab)], config)
+    ]
     masks = _pixel_masks(scene, [pts[inside & (labels == lab)] for lab in keep], normal, offset, config)
     h, w = scene.frame.shape
     roi_lo, roi_hi = np.asarray(config.roi_min), np.asarray(config.roi_max)
@@ -384,6 +397,19 @@ def _clusters(
     return candidates
 
 
+def noise_floor(z: FloatArray, base: float, sigmas: float, config: SegmentConfig) -> FloatArray:
+    """max(base, sigmas * sigma(z)): a height that depth noise at distance z rarely reaches."""
+    a, b, z0 = config.depth_noise
+    return np.maximum(np.float32(base), np.float32(sigmas) * (a + b * (z - np.float32(z0)) ** 2))
+
+
+def _tall_enough(pts: FloatArray, height: FloatArray, config: SegmentConfig) -> bool:
+    floor = noise_floor(
+        np.array([pts[:, 2].mean()], np.float32), config.min_object_height, config.object_sigmas, config
+    )
+    return bool(height.max() >= floor[0])
+
+
 def _pixel_masks(
     scene: _Scene,
     clusters: list[FloatArray],
@@ -408,13 +434,37 @@ def _pixel_masks(
         window, ok = scene.window(box)
         p = window[ok]
         height = p @ normal + np.float32(offset)
-        on = (height >= config.mask_min_height) & (height <= config.prism_max)
+        on = (height >= noise_floor(p[:, 2], config.mask_min_height, 2.0, config)) & (
+            height <= config.prism_max
+        )
         on[on] = NearGrid(pts, config.mask_radius).contains(p[on])
         local = owner[y0:y1, x0:x1]
         claimed = local[ok]
         claimed[on & (claimed < 0)] = i
         local[ok] = claimed
-    return [owner == i for i in range(len(clusters))]
+    return [clean_mask(owner == i, config.morphology) for i in range(len(clusters))]
+
+
+def clean_mask(mask: BoolArray, radius: int) -> BoolArray:
+    """Close small gaps (missing depth, voxel sampling), fill holes, drop islands < 10 % of the largest."""
+    if not mask.any():
+        return mask
+    box = _bbox(mask)
+    pad = radius + 1
+    x0, y0 = max(0, box[0] - pad), max(0, box[1] - pad)
+    x1, y1 = min(mask.shape[1], box[2] + pad), min(mask.shape[0], box[3] + pad)
+    local = mask[y0:y1, x0:x1]
+    if radius > 0:
+        disk = ndimage.generate_binary_structure(2, 1)
+        local = ndimage.binary_closing(np.pad(local, pad), disk, iterations=radius)[pad:-pad, pad:-pad]
+    local = ndimage.binary_fill_holes(local)
+    labels, n = ndimage.label(local)
+    if n > 1:
+        sizes = np.bincount(labels.ravel())[1:]
+        local = np.isin(labels, np.nonzero(sizes >= 0.1 * sizes.max())[0] + 1)
+    out = np.zeros_like(mask)
+    out[y0:y1, x0:x1] = local
+    return out
 
 
 class NearGrid:

@@ -8,10 +8,12 @@ resamples (systematically) when the effective sample size falls below a fraction
 
 The object detector (RACE's OD) matches each segmented cluster with the tracks by overlap: the share of
 the cluster's points inside a track's predicted bounding box (or of the track's points inside the
-cluster's box, whichever is larger, so a hand holding the object does not dilute the match). A clean
-match refreshes the track's model; a cluster with a hand attached only supplies the points near the
-model. Unmatched clean clusters start new tracks; a track without support for ``max_missing`` frames is
-reported lost and dropped, and a later cluster there becomes a new track.
+cluster's box, whichever is larger, so a hand holding the object does not dilute the match). The track's
+shape is aligned to what it matched by a 6-DoF ICP (tilts in the hand). A clean match (no flags, and
+nearly every point explained by the shape) re-anchors the track and refreshes its shape; otherwise the
+aligned shape stands for the object. Unmatched clean clusters start new tracks unless they belong to a
+hand (reaching in, or right next to something that does); a track without support for ``max_missing``
+frames is reported lost and dropped, and a later cluster there becomes a new track.
 
 The object of interest is the track that moved most over the last frames, or the only one.
 """
@@ -56,7 +58,9 @@ class TrackerConfig:
     icp_distance: float = 0.015  # correspondence distance of the ICP refinement of a held object
     icp_iterations: int = 15
     hand_margin: float = 0.05  # a cluster this near a reaching-in cluster does not start a track
-    max_unexplained: float = 0.15  # share of a cluster's points the object's shape cannot explain
+    confirm_frames: int = 3  # a track this young that a hand reaches is dropped (it was the hand)
+    max_unexplained: float = 0.4  # share of a cluster's points the object's shape cannot explain
+    max_unexplained_near_hand: float = 0.15  # the same when a hand reaches in next to the cluster
     max_growth: float = 1.6  # a matched cluster this much larger than the model has something attached
     box_margin: float = 0.03
     motion_window: int = 10
@@ -93,6 +97,7 @@ class _Track:
     velocity: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros(4))
     estimate: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros(4))
     missing: int = 0
+    age: int = 0  # frames since the track started
     history: deque[npt.NDArray[np.float64]] = field(default_factory=deque)
 
 
@@ -134,18 +139,22 @@ class ParticleTracker:
         usable = [i for i, c in enumerate(result.candidates) if c.usable]
         matches = self._associate(result.candidates, usable)
         tree = cKDTree(scene) if len(scene) else None
+        reaching = [
+            c.points for c in result.candidates if c.flags & {Flag.REACHES_OUTSIDE, Flag.TOUCHES_BORDER}
+        ]
         states = []
         for track_id in list(self._tracks):
             track = self._tracks[track_id]
             cand_index = matches.get(track_id)
             cand = result.candidates[cand_index] if cand_index is not None else None
-            states.append(self._update(track, tree, scene, scene_colors, cand, cand_index))
+            near_hand = cand is not None and self._in_hand(cand, reaching)
+            if near_hand and track.age < self.config.confirm_frames:
+                del self._tracks[track_id]  # born from the hand's fingertips, not an object: forget it
+                continue
+            states.append(self._update(track, tree, scene, scene_colors, cand, cand_index, near_hand))
             if states[-1].status is TrackStatus.LOST:
                 del self._tracks[track_id]
         matched = set(matches.values())
-        reaching = [
-            c.points for c in result.candidates if c.flags & {Flag.REACHES_OUTSIDE, Flag.TOUCHES_BORDER}
-        ]
         for i in usable:
             cand = result.candidates[i]
             # Something reaching in (from outside the table or the view) is no new object, and neither is
@@ -245,6 +254,7 @@ class ParticleTracker:
         scene_colors: FloatArray,
         cand: Candidate | None,
         index: int | None,
+        near_hand: bool,
     ) -> TrackState:
         cfg = self.config
         previous = track.estimate.copy()
@@ -260,37 +270,25 @@ class ParticleTracker:
         # The last clean shape at the filtered pose, refined by ICP (6-DoF, so a tilt in the hand is followed)
         # on what the scene shows there.
         before = self._transformed(track, estimate, full=True)
-        aligned = self._refine(before, cand.points if cand is not None else scene)
-        clean = cand is not None and self._is_clean(track, cand, aligned)
+        # A clean cluster the filtered shape already explains needs no ICP (most frames of a showing).
+        clean = cand is not None and self._is_clean(track, cand, before, near_hand)
+        aligned = before if clean else self._refine(before, cand.points if cand is not None else scene)
+        clean = clean or (cand is not None and self._is_clean(track, cand, aligned, near_hand))
+        colors: FloatArray | None = None
         if clean and cand is not None:
-            # Re-anchor on the clean cluster: it is the object, whole, now (appearance changes with pose).
-            centre = cand.points.mean(axis=0).astype(np.float64)
-            track.particles[:, :3] += centre - estimate[:3]
-            estimate[:3] = centre
-            rot = rotation_about(track.up, float(estimate[3]))
-            track.shape = ((cand.points - centre) @ rot).astype(np.float32)
-            track.shape_colors = cand.colors.astype(np.float32)
-            track.model, track.colors = self._subsample(track.shape, cand.colors)
-            points, visible, colors = cand.points, 1.0, None
+            self._reanchor(track, cand, estimate)
+            points, visible = cand.points, 1.0
         else:
             # A hand holds it, or nothing matched: the aligned shape stands for the object.
-            points = aligned
+            points, colors = aligned, track.shape_colors
             shift = aligned.mean(axis=0) - before.mean(axis=0)
             track.particles[:, :3] += shift
             estimate[:3] += shift
-            colors = track.shape_colors
-        track.estimate = estimate
-        seen = cand is not None or visible >= cfg.min_visible
-        track.missing = 0 if seen else track.missing + 1
-        track.velocity = cfg.velocity_damping * (estimate - previous) if seen else np.zeros(4)
-        track.velocity[3] = 0.0
-        track.history.append(estimate.copy())
-        while len(track.history) > cfg.motion_window:
-            track.history.popleft()
-        if track.missing > cfg.max_missing:
-            status = TrackStatus.LOST
-        else:
-            status = TrackStatus.TRACKING if cand is not None else TrackStatus.OCCLUDED
+        status = self._bookkeep(
+            track, estimate, previous, seen=cand is not None or visible >= cfg.min_visible
+        )
+        if status is TrackStatus.TRACKING and cand is None:
+            status = TrackStatus.OCCLUDED
         return TrackState(
             track.track_id,
             status,
@@ -303,6 +301,31 @@ class ParticleTracker:
             clean,
             colors,
         )
+
+    def _reanchor(self, track: _Track, cand: Candidate, estimate: npt.NDArray[np.float64]) -> None:
+        """Move the track onto a clean cluster and take its shape: the object, whole, as it looks now."""
+        centre = cand.points.mean(axis=0).astype(np.float64)
+        track.particles[:, :3] += centre - estimate[:3]
+        estimate[:3] = centre
+        rot = rotation_about(track.up, float(estimate[3]))
+        track.shape = ((cand.points - centre) @ rot).astype(np.float32)
+        track.shape_colors = cand.colors.astype(np.float32)
+        track.model, track.colors = self._subsample(track.shape, cand.colors)
+
+    def _bookkeep(
+        self, track: _Track, estimate: npt.NDArray[np.float64], previous: npt.NDArray[np.float64], seen: bool
+    ) -> TrackStatus:
+        """Velocity, motion history and missing count; LOST after too many frames unseen."""
+        cfg = self.config
+        track.estimate = estimate
+        track.age += 1
+        track.missing = 0 if seen else track.missing + 1
+        track.velocity = cfg.velocity_damping * (estimate - previous) if seen else np.zeros(4)
+        track.velocity[3] = 0.0  # yaw is not re-measured on re-anchoring: its differences are noise
+        track.history.append(estimate.copy())
+        while len(track.history) > cfg.motion_window:
+            track.history.popleft()
+        return TrackStatus.LOST if track.missing > cfg.max_missing else TrackStatus.TRACKING
 
     def _refine(self, shape: FloatArray, target: FloatArray) -> FloatArray:
         """Point-to-point ICP of the shape onto the nearby target points; the shape unchanged if it fails."""
@@ -322,14 +345,19 @@ class ParticleTracker:
         src.transform(reg.transformation)
         return np.asarray(src.points, np.float32)
 
-    def _is_clean(self, track: _Track, cand: Candidate, aligned: FloatArray) -> bool:
-        """The cluster is the object alone: not reaching in, not cut, nothing attached the shape lacks."""
+    def _is_clean(self, track: _Track, cand: Candidate, aligned: FloatArray, near_hand: bool) -> bool:
+        """The cluster is the object alone: not reaching in, not cut, nothing attached the shape lacks.
+
+        A turning object shows new faces the shape lacks, so the share of unexplained points allowed is
+        generous, except next to a hand reaching in, whose fingertips are what would be unexplained.
+        """
         if cand.flags & {Flag.REACHES_OUTSIDE, Flag.TOUCHES_BORDER}:
             return False
         if len(cand.points) > self.config.max_growth * max(len(track.shape), 1):
             return False
         dist, _ = cKDTree(aligned).query(cand.points, k=1, distance_upper_bound=self.config.inlier_distance)
-        return float(np.mean(~np.isfinite(dist))) <= self.config.max_unexplained
+        allowed = self.config.max_unexplained_near_hand if near_hand else self.config.max_unexplained
+        return float(np.mean(~np.isfinite(dist))) <= allowed
 
     # --- detector ---------------------------------------------------------------------------------
 

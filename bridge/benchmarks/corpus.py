@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -26,9 +27,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     start = time.perf_counter()
     render_showing(args.category, 1, 1, n_frames=1, seed=12345)  # background and caches of a new head pose
     setup = time.perf_counter() - start
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     frames = render_showing(args.category, 1, 1, n_frames=args.frames, seed=12345)
-    showing = time.perf_counter() - start
+    showing, showing_cpu = time.perf_counter() - start, time.process_time() - cpu
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.mcap"
         start = time.perf_counter()
@@ -48,6 +49,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "showing_frames": args.frames,
         "showing_seconds": round(showing, 3),
         "frames_per_second": round(args.frames / showing, 2),
+        # CPU time of all threads: what the showing costs regardless of other processes' load
+        "showing_cpu_seconds": round(showing_cpu, 3),
+        "load_average_1min": round(os.getloadavg()[0], 1),
         "first_frame_of_new_session_seconds": round(setup, 3),
         "mcap_compression": args.compression,
         "mcap_frames": count,

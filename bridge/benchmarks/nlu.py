@@ -1,4 +1,4 @@
-"""``apprentice bench nlu``: parse latency per backend (p50/p95), in process.
+"""``apprentice bench nlu``: parse latency per backend (p50/p95), in process and over Zenoh.
 
 Every utterance of corpora/nlu/test.yml is parsed ``--passes`` times, one call per utterance, after a
 warm-up. Wall-clock figures depend on the machine's load; ``cpu_p50_ms`` (this process's CPU time)
@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 NAME = "nlu"
-HELP = "NLU parse latency p50/p95 per backend (in process)"
+HELP = "NLU parse latency p50/p95 per backend (in process and over Zenoh)"
 TARGET_P50_MS = {"builtin": 15.0, "rasa": 30.0}
 _WARMUP = 5
 
@@ -61,6 +61,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
     utterances = [ex.text for ex in corpus.load(corpus.TEST_FILE)]
     in_process: dict[str, Any] = {}
+    over_zenoh: dict[str, Any] = {}
     for name in [b.strip() for b in args.backends.split(",") if b.strip()]:
         config = NLUConfig(backend=name, state_dir=args.state_dir)
         start = time.perf_counter()
@@ -77,4 +78,27 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 "ready_s": ready_s,
                 "target_p50_ms": TARGET_P50_MS.get(name),
             }
-    return {"utterances": len(utterances), "passes": args.passes, "in_process": in_process, "over_zenoh": {}}
+            over_zenoh[name] = _over_zenoh(backend, utterances, args.passes)
+    return {
+        "utterances": len(utterances),
+        "passes": args.passes,
+        "in_process": in_process,
+        "over_zenoh": over_zenoh,
+    }
+
+
+def _over_zenoh(backend: Any, utterances: Sequence[str], passes: int) -> dict[str, Any]:
+    """The same parses as queries on ``nlu/parse``, to an NLU node on another session over loopback TCP."""
+    from bridge import protocol
+    from bridge.node import request, wait_alive
+    from bridge.nodes.nlu import NLUNode
+    from bridge.world import open_loopback_pair
+
+    with open_loopback_pair() as (server, client):
+        node = NLUNode(server, "local", backend=backend)
+        node.start()
+        wait_alive(client, "local", "nlu", timeout=30)
+        key = protocol.key("local", protocol.NLU_PARSE)
+        figures = measure(lambda text: request(client, key, {"text": text}, timeout=30), utterances, passes)
+        node.close()  # the backend stays open: the node did not make it
+    return figures

@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     if not args.no_max_rate:
         for variant in variants:
             runs[f"{variant}@max"] = measure(variant, 0.0, args.seconds).to_json()
-    runs["bytes@max,shm-off"] = measure("bytes", 0.0, args.seconds, shm_transport=False).to_json()
+        runs["bytes@max,shm-off"] = measure("bytes", 0.0, args.seconds, shm_transport=False).to_json()
     main = runs[f"{variants[0]}@{args.rate:g}Hz"]
     return {
         "frame_latency_ms_p50": main["latency_ms_p50"],
@@ -198,11 +198,12 @@ def copy_costs() -> dict[str, float]:
     """Milliseconds per 640x480 frame for each copy on the path (this machine, one core)."""
     import zenoh
 
-    payload = encode_frame(_synthetic_frame(0.0))
+    frame = _synthetic_frame(0.0)
+    payload = encode_frame(frame)
     buffer = bytearray(payload)
     sample = zenoh.ZBytes(payload)
     timings = {
-        "encode_frame": lambda: encode_frame(_synthetic_frame(0.0)),
+        "encode_frame": lambda: encode_frame(frame),
         "decode_frame": lambda: decode_frame(payload),
         "zbytes_from_bytes": lambda: zenoh.ZBytes(payload),
         "zbytes_from_bytearray": lambda: zenoh.ZBytes(buffer),

@@ -1,7 +1,9 @@
 """``apprentice bench vision``: per-stage speed of segment + track + mask + crops on 640x480 frames.
 
 Frames: a synthetic showing (hand included) or, with ``--pcd``, the real PCL captures repeated. The
-process is pinned to ``--cores`` CPUs (default 1: the issue's one-core target of 33 ms per frame). The
+process is pinned to ``--cores`` CPUs (default 1: the issue's one-core target of 33 ms per frame), and
+CPU time is reported next to wall clock: on a shared machine the CPU time is what a dedicated core
+would take, and the target is judged on it. The
 same frames are run once more without downsampling (pixel stride 1, 1 mm voxels, RANSAC on all points)
 to report the speed-up that the voxel grid and the organised subsampling buy.
 """
@@ -28,13 +30,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
+    pinned = hasattr(os, "sched_setaffinity") and args.cores > 0
+    before = os.sched_getaffinity(0) if pinned else set()
+    if pinned:
+        os.sched_setaffinity(0, set(sorted(before)[: args.cores]))
+    try:
+        return _measure(args)
+    finally:  # `apprentice bench all` runs other benchmarks in this process afterwards
+        if pinned:
+            os.sched_setaffinity(0, before)
+
+
+def _measure(args: argparse.Namespace) -> dict[str, Any]:
     import numpy as np
 
     from vision.pipeline import PipelineConfig, VisionPipeline
     from vision.segment import SegmentConfig
 
-    if hasattr(os, "sched_setaffinity") and args.cores > 0:
-        os.sched_setaffinity(0, set(sorted(os.sched_getaffinity(0))[: args.cores]))
     frames, source = _frames(args)
     timings, counts = _time(VisionPipeline(), frames)
     full = SegmentConfig(stride=1, voxel_size=0.001, ransac_points=10**9, hull_points=10**9)

@@ -34,17 +34,24 @@ def register(verbs: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     import zenoh
 
-    from bridge.nodes.io import ConsoleVoice, ConversationNode, TypedInput
+    from bridge.nodes.io import ConsoleVoice, ConversationNode, TypedInput, UtteranceSource, Voice
     from bridge.service import ALL, factories
 
     names = list(ALL) if args.nodes == "all" else [n for n in args.nodes.split(",") if n and n != "none"]
     config = service_config(args)
     voice = ConsoleVoice(sys.stdout)
     prompt = (lambda: print("you> ", end="", flush=True)) if sys.stdin.isatty() else None
+    source: UtteranceSource
+    robot_voice: Voice
     if args.speech:
+        from bridge.speech.microphone import MicrophoneUnavailable
         from bridge.speech.session import spoken_conversation
 
-        source, robot_voice = spoken_conversation()
+        try:
+            source, robot_voice = spoken_conversation()
+        except MicrophoneUnavailable as exc:
+            print(f"cannot listen: {exc}; run chat without --speech to type instead", file=sys.stderr)
+            return 2
     else:
         source, robot_voice = TypedInput(sys.stdin, prompt), voice
     print("starting the robot ... (type 'help' to hear what it can do; Ctrl-D to quit)", file=sys.stderr)

@@ -24,7 +24,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
     gen.add_argument("--base", action="store_true", help="the backbone-training base categories instead")
     gen.add_argument("--categories", default="", help="comma-separated category ids (default: all)")
     gen.add_argument("--sessions", default="", help="comma-separated session ids (default: all)")
-    gen.add_argument("--frames", type=int, default=30, help="frames per showing (default 30)")
+    gen.add_argument("--frames", type=_positive, default=30, help="frames per showing (default 30)")
     gen.add_argument("--seed", type=int, default=0)
     gen.add_argument("--json", action="store_true", help="print the summary as JSON")
     gen.set_defaults(func=_generate)
@@ -33,9 +33,19 @@ def register(verbs: argparse._SubParsersAction) -> None:
     show.add_argument("category")
     show.add_argument("--out", type=Path, default=None, help="PNG path (default CATEGORY.png)")
     show.add_argument("--session", type=int, default=1)
-    show.add_argument("--frames", type=int, default=30, help="frames per showing (default 30)")
+    show.add_argument("--frames", type=_positive, default=30, help="frames per showing (default 30)")
     show.add_argument("--seed", type=int, default=0)
     show.set_defaults(func=_show)
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
 
 
 def _ids(text: str) -> list[str]:
@@ -97,21 +107,26 @@ def _advance(bar: Iterator[object]) -> None:
 
 
 def _show(args: argparse.Namespace) -> int:
-    from PIL import Image
+    from vision.synthetic import CatalogError, load_catalog
+    from vision.synthetic.scene import load_session
 
-    from vision.synthetic import CatalogError, load_catalog, render_showing
-    from vision.synthetic.preview import contact_sheet
-
-    try:
-        category = load_catalog().category(args.category)
-        frames = []
-        for inst in category.instances:
-            showing = render_showing(args.category, inst.id, args.session, args.frames, args.seed)
-            holding = [f for f in showing if f.metadata["hand"]] or showing
-            frames += [showing[0], holding[len(holding) // 2]]
+    try:  # check before importing the renderer (Open3D takes seconds to import)
+        catalog = load_catalog()
+        category = catalog.category(args.category)
+        load_session(catalog, args.session)
     except CatalogError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    from PIL import Image
+
+    from vision.synthetic import render_showing
+    from vision.synthetic.preview import contact_sheet
+
+    frames = []
+    for inst in category.instances:
+        showing = render_showing(args.category, inst.id, args.session, args.frames, args.seed)
+        holding = [f for f in showing if f.metadata["hand"]] or showing
+        frames += [showing[0], holding[len(holding) // 2]]
     out = args.out or Path(f"{args.category}.png")
     Image.fromarray(contact_sheet(frames)).save(out)
     print(out)

@@ -31,7 +31,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.memory is None:
         config.memory = args.out / "memory.sqlite"
     print("starting the robot's nodes (camera, vision, NLU, memory) ...", file=sys.stderr)
-    service = RobotService(config)
+    service = RobotService(config, paced=False)  # a live camera: the timings are the real ones
     try:
         report = run_demo(service, EmbeddingSimilarity(), DEFAULT_PLAN)
     finally:

@@ -58,8 +58,8 @@ def add_corpus_arguments(parser: argparse.ArgumentParser) -> None:
         "--standardize",
         choices=("base", "self", "none"),
         default="base",
-        help="when the weights carry no standardiser: fit mean/std on the base categories (default), on "
-        "the evaluated views themselves, or not at all",
+        help="when the weights carry no standardiser: fit mean/std on the base categories (default) or on "
+        "the evaluated views themselves; none: raw features, even if the weights file carries one",
     )
     parser.add_argument("--categories", default=None, help="comma-separated subset of the main categories")
     parser.add_argument(
@@ -134,7 +134,9 @@ def load_corpus(args: argparse.Namespace) -> dict[str, Any]:
     )
     logger.info("features: %s", extractor.describe())
     cache = FeatureCache(args.cache_dir)
-    if extractor.standardizer is None and args.standardize != "none":
+    if args.standardize == "none":
+        extractor.standardizer = None
+    elif extractor.standardizer is None:
         reference = views.views if args.standardize == "self" else _base_views(store, catalog, sessions)
         extractor.standardizer = Standardizer.fit(cache.extract_raw(extractor, reference))
     features = cache(extractor, views.views)
@@ -198,7 +200,8 @@ def run_protocol(protocol: str, data: Any, runs: int, seed: int) -> dict[str, An
 def write_plots(protocol: str, result: dict[str, Any], out: Path) -> list[Path]:
     from gwr import plots
 
-    name = result["features"].get("weights_source", "")
+    info = result["features"]
+    name = f"{info.get('architecture', info['extractor'])} ({info['weights_source']})"
     if protocol == "incremental":
         orders = {k: result[k] for k in ("sequential", "shuffled")}
         return [plots.plot_incremental(orders, out / "incremental.png", title=f"features: {name}")]

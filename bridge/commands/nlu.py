@@ -106,12 +106,12 @@ def _print_report(title: str, report: Report) -> None:
         scores.add_column(column)
     for label, s in report.per_intent.items():
         scores.add_row(label, f"{s.precision:.2f}", f"{s.recall:.2f}", f"{s.f1:.2f}", str(s.support))
-    confusion = Table(title="confusion (rows: gold, columns: predicted)")
+    confusion = Table(title="confusion (rows: gold, columns: predicted, numbered as the rows)")
     confusion.add_column("")
-    for label in report.labels:
-        confusion.add_column(label[:6])
-    for label, row in zip(report.labels, report.confusion, strict=True):
-        confusion.add_row(label, *(str(n) if n else "." for n in row))
+    for number in range(1, len(report.labels) + 1):
+        confusion.add_column(str(number), justify="right")
+    for number, (label, row) in enumerate(zip(report.labels, report.confusion, strict=True), start=1):
+        confusion.add_row(f"{number} {label}", *(str(n) if n else "." for n in row))
     console = Console()
     console.print(scores)
     console.print(confusion)

@@ -4,7 +4,13 @@ Frames go out on ``camera/rgbd`` at ``rate_hz`` with congestion control DROP, so
 waits for a slow consumer. A short finite source (a synthetic showing, one PCD file) is looped — the
 user keeps moving the object in front of the robot — while a long one (a recording) ends. The
 ``camera/scene`` queryable switches the source, which scripted dialogues and the demo use to change
-what the robot sees.
+what the robot sees; with ``"frames": N`` the scene is shown for N frames and then the camera shows
+``"then"`` (default the bare table): the user takes the object away.
+
+``paced=True`` is for scripted dialogues: the camera publishes the next frame only once vision has
+reported the previous one on ``vision/objects`` (or after ``pace_timeout_s``), so every frame is
+processed and a dialogue sees the same views however loaded the machine is. A real camera never
+waits; chat, serve and the demo run unpaced.
 """
 
 from __future__ import annotations
@@ -27,26 +33,42 @@ from vision.sources import SourceError, open_source
 
 log = logging.getLogger(__name__)
 LOOP_LIMIT = 300  # frames kept to loop a finite source; longer sources play once
-CACHED_SCENES = 8  # finite sources kept in memory (a 30-frame showing is ~45 MB)
+CACHED_SCENES = 12  # finite sources kept in memory (a 30-frame showing is ~45 MB)
+EMPTY_SCENE = "synthetic:empty"
+MAX_SHOWN_FRAMES = 100_000
 
 
 class CameraNode(Node):
     component = "camera"
 
-    def __init__(self, session: zenoh.Session, robot: str, *, scene: str, rate_hz: float = 15.0) -> None:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        robot: str,
+        *,
+        scene: str,
+        rate_hz: float = 15.0,
+        paced: bool = False,
+        pace_timeout_s: float = 2.0,
+    ) -> None:
         super().__init__(session, robot)
-        if rate_hz <= 0:
-            raise ValueError("rate_hz must be positive")
+        if rate_hz <= 0 or pace_timeout_s <= 0:
+            raise ValueError("rate_hz and pace_timeout_s must be positive")
         self.period = 1.0 / rate_hz
+        self.paced, self.pace_timeout_s = paced, pace_timeout_s
         self._scene = scene
         self._cache: OrderedDict[str, list[RGBDFrame]] = OrderedDict()
         self._frames: Iterator[RGBDFrame] = self._open(scene)
         self._switch = threading.Lock()
+        self._processed = threading.Condition()
+        self._processed_stamp = 0.0  # newest frame stamp vision reported (paced mode)
         self.published = 0
 
     def setup(self) -> None:
         self._publisher = self.publisher(protocol.CAMERA_RGBD, drop_when_congested=True)
         self.serve(protocol.CAMERA_SCENE, self._on_scene)
+        if self.paced:
+            self.subscribe(protocol.VISION_OBJECTS, self._on_objects, latest_only=True)
         self._spawn("camera:publish", self._publish_loop)
 
     def _open(self, scene: str) -> Iterator[RGBDFrame]:
@@ -73,18 +95,43 @@ class CameraNode(Node):
 
     def _on_scene(self, payload: Payload) -> dict[str, Any]:
         request = protocol.loads_object(protocol.CAMERA_SCENE, payload)
-        scene = request.get("scene")
-        if not isinstance(scene, str) or not scene:
+        scene, frames, then = request.get("scene"), request.get("frames"), request.get("then", EMPTY_SCENE)
+        if not isinstance(scene, str) or not scene or not isinstance(then, str) or not then:
             raise ProtocolError("malformed", f"{protocol.CAMERA_SCENE}: 'scene' must be a source spec")
-        try:
-            frames = self._open(scene)
-            first = next(frames)  # fail here, in the reply, rather than in the publishing thread
-        except (SourceError, StopIteration) as exc:
-            raise ProtocolError("bad_scene", f"{scene}: {exc or 'no frames'}") from None
+        if frames is not None and (
+            isinstance(frames, bool) or not isinstance(frames, int) or not 1 <= frames <= MAX_SHOWN_FRAMES
+        ):
+            raise ProtocolError(
+                "malformed", f"{protocol.CAMERA_SCENE}: 'frames' must be 1..{MAX_SHOWN_FRAMES}"
+            )
+        stream = self._first_checked(scene)
+        if frames is not None:
+            stream = itertools.chain(itertools.islice(stream, frames), self._first_checked(then))
         with self._switch:
             self._scene = scene
-            self._frames = _prepend(first, frames)
+            self._frames = stream
         return {"scene": scene, "published": self.published}
+
+    def _first_checked(self, scene: str) -> Iterator[RGBDFrame]:
+        """The scene's frames, its first one read here so a bad scene fails in the reply, not later."""
+        try:
+            frames = self._open(scene)
+            first = next(frames)
+        except (SourceError, StopIteration) as exc:
+            raise ProtocolError("bad_scene", f"{scene}: {exc or 'no frames'}") from None
+        return itertools.chain([first], frames)
+
+    def _on_objects(self, payload: Payload) -> None:
+        stamp = protocol.loads_object(protocol.VISION_OBJECTS, payload).get("stamp")
+        if isinstance(stamp, int | float) and not isinstance(stamp, bool):
+            with self._processed:
+                self._processed_stamp = max(self._processed_stamp, float(stamp))
+                self._processed.notify_all()
+
+    def _wait_processed(self, stamp: float) -> None:
+        """Paced mode: until vision reported the frame stamped ``stamp`` (or the pace time-out)."""
+        with self._processed:
+            self._processed.wait_for(lambda: self._processed_stamp >= stamp, self.pace_timeout_s)
 
     def _publish_loop(self) -> None:
         next_time = time.monotonic()
@@ -101,11 +148,9 @@ class CameraNode(Node):
             except zenoh.ZError:  # the node is closing: its publisher is gone
                 break
             self.published += 1
+            if self.paced:
+                self._wait_processed(frame.stamp)
+                continue
             next_time += self.period
             self.stopping.wait(max(0.0, next_time - time.monotonic()))
             next_time = max(next_time, time.monotonic() - self.period)
-
-
-def _prepend(first: RGBDFrame, rest: Iterator[RGBDFrame]) -> Iterator[RGBDFrame]:
-    yield first
-    yield from rest

@@ -12,29 +12,43 @@ import zenoh
 
 from bridge import protocol
 from bridge.node import Node, Payload
-from nlu import NLUConfig, create_backend
+from nlu import NLUBackend, NLUConfig, NLUError, create_backend
 
 
 class NLUNode(Node):
     component = "nlu"
 
-    def __init__(self, session: zenoh.Session, robot: str, *, config: NLUConfig | None = None) -> None:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        robot: str,
+        *,
+        config: NLUConfig | None = None,
+        backend: NLUBackend | None = None,
+    ) -> None:
+        """Serve ``backend`` (owned by the caller), or one made from ``config`` (owned by the node)."""
         super().__init__(session, robot)
-        self.backend = create_backend(config, on_restart=self._restarted)
+        self._owns_backend = backend is None
+        self.backend = backend or create_backend(config, on_restart=self._restarted)
 
     def setup(self) -> None:
         self.serve(protocol.NLU_PARSE, self._parse)
 
     def close(self) -> None:
         super().close()
-        self.backend.close()
+        if self._owns_backend:
+            self.backend.close()
 
     def _parse(self, payload: Payload) -> dict[str, Any]:
         request = protocol.loads_object(protocol.NLU_PARSE, payload)
         text = request.get("text")
         if not isinstance(text, str):
             raise protocol.ProtocolError("malformed", f"{protocol.NLU_PARSE}: 'text' must be a string")
-        return {**self.backend.parse(text).to_dict(), "backend": self.backend.name}
+        try:
+            result = self.backend.parse(text)
+        except NLUError as exc:  # the Rasa server died twice: say so, do not guess
+            raise protocol.ProtocolError("unavailable", str(exc)) from None
+        return {**result.to_dict(), "backend": self.backend.name}
 
     def _restarted(self, reason: str) -> None:
         self._report(protocol.NLU_PARSE, protocol.ProtocolError("restarted", reason))

@@ -48,6 +48,7 @@ class Collection:
     needed: int
     track_id: int | None
     preview: bool = False
+    wait_for_object: bool = False  # do not end with "no_object" before the time-out
     views: list[View] = field(default_factory=list)
     absent: int = 0
     ambiguous: int = 0
@@ -93,7 +94,12 @@ class VisionNode(Node):
         frame = protocol.parse_frame(payload)
         result = self.pipeline.process(frame)
         self.frames_processed += 1
-        self._objects.put(protocol.dumps(objects_message(result, frame.frame_id)))
+        try:
+            self._objects.put(protocol.dumps(objects_message(result, frame.frame_id)))
+        except zenoh.ZError:  # the node is closing while this frame was processed
+            if not self.stopping.is_set():
+                raise
+            return
         with self._lock:
             collection = self._collection
         if collection is not None and not collection.done.is_set():
@@ -107,8 +113,12 @@ class VisionNode(Node):
         collection.absent = 0 if present else collection.absent + 1
         collection.ambiguous = collection.ambiguous + 1 if len(tracked) > 1 and wanted is None else 0
         if collection.absent >= config.absent_frames and not collection.ambiguous:
-            self._finish(collection, "lost" if collection.views else "no_object")
-            return
+            if collection.views:
+                self._finish(collection, "lost")
+                return
+            if not collection.wait_for_object:
+                self._finish(collection, "no_object")
+                return
         if collection.ambiguous >= config.ambiguous_frames and not collection.views:
             self._finish(collection, "ambiguous")
             return
@@ -170,7 +180,14 @@ class VisionNode(Node):
             track_id = None if track is None else int(track)
         except (TypeError, ValueError):
             raise ProtocolError("malformed", f"{protocol.VISION_COLLECT}: bad track_id {track!r}") from None
-        return Collection(request_id, count, track_id, preview=bool(request.get("preview"))), float(timeout)
+        collection = Collection(
+            request_id,
+            count,
+            track_id,
+            preview=bool(request.get("preview")),
+            wait_for_object=bool(request.get("wait_for_object")),
+        )
+        return collection, float(timeout)
 
     def _reply(self, collection: Collection, status: str) -> dict[str, Any]:
         views = collection.views[: collection.needed]
@@ -225,6 +242,7 @@ def objects_message(result: FrameResult, frame_id: str) -> dict[str, Any]:
         "objects": [
             {
                 "track_id": o.track_id,
+                "status": o.status,
                 "bbox": list(o.bbox),
                 "centroid": [float(c) for c in o.centroid],
                 "points": o.point_count,

@@ -4,8 +4,8 @@ One pocketsphinx Decoder holds three searches over the same acoustic model:
 
 * ``grammar`` — the JSGF grammar of bridge.speech.grammar (written to a file: pocketsphinx crashes
   the process when handed JSGF *text*);
-* ``lm`` — the default US-English trigram language model, used when the grammar search cannot
-  reach the end of any sentence (the user said something the grammar does not contain);
+* ``lm`` — the default US-English trigram language model, used when neither the grammar's best
+  path nor its n-best list is a complete sentence (the user said something the grammar lacks);
 * ``phones`` — an unconstrained phone loop, the yardstick of the confidence below.
 
 Confidence. The lattice posterior pocketsphinx offers (``Hypothesis.prob``) is useless under a
@@ -17,8 +17,11 @@ per-frame deficit means the words fit the sound, a large one means the search wa
 words that were not said. confidence = logistic((margin - midpoint) / scale), with margin the
 per-frame difference of the path scores (pocketsphinx's integer log units, language weight
 included); ``midpoint`` and ``scale`` were calibrated on synthesised speech (docs/SPEECH.md). A
-transcript from the LM fallback is also multiplied by ``lm_penalty``: the sentence is outside
-everything the NLU was trained on, so it is likely misheard or out of scope.
+transcript that is not the grammar search's best path (a complete sentence rescued from the
+n-best list, or the LM fallback) is also multiplied by ``fallback_penalty``: measured, such
+rescues are right for "goodbye" but wrong for out-of-grammar speech ("please open the window
+and then close the door" became "please learn the wooden spoon" at margin -8.5), so they should
+make the dialogue ask again rather than act.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ from bridge.speech.vad import VadConfig, utterances
 
 log = logging.getLogger(__name__)
 
-Search = Literal["grammar", "lm", "none"]
+Search = Literal["grammar", "nbest", "lm", "none"]
 _MODEL = Path(pocketsphinx.get_model_path()) / "en-us"
 _MIN_COMPOUND_PART = 3
 _MIN_UTTERANCE_S = 0.1
@@ -58,7 +61,7 @@ class AsrConfig:
     sample_rate: int = SAMPLE_RATE
     margin_midpoint: float = -9.5
     margin_scale: float = 1.5
-    lm_penalty: float = 0.5
+    fallback_penalty: float = 0.5
     use_grammar: bool = True
     nbest: int = 10
     lm_fallback: bool = True
@@ -91,6 +94,7 @@ class SpeechRecognizer:
         except (ValueError, RuntimeError) as exc:
             raise SpeechRecognitionError(f"cannot load the pocketsphinx model: {exc}") from None
         self._lm_search = self._decoder.current_search()
+        grammar = grammar.respelled(self._apostrophe_spellings(grammar.words()))
         self._add_compound_words(grammar.words())
         self.grammar = grammar.restricted(self._known)
         self._add_grammar_search(self.grammar)
@@ -104,8 +108,7 @@ class SpeechRecognizer:
         duration = len(audio) / (2 * self.config.sample_rate)
         if duration < _MIN_UTTERANCE_S:  # too short for a word (and an empty buffer crashes the decoder)
             return Transcript.nothing(duration)
-        heard = self._decode_grammar(audio) if self.config.use_grammar else None
-        search: Search = "grammar"
+        heard, search = self._decode_grammar(audio) if self.config.use_grammar else (None, "none")
         if heard is None:
             if self.config.use_grammar and not self.config.lm_fallback:
                 return Transcript.nothing(duration)
@@ -116,7 +119,7 @@ class SpeechRecognizer:
             return Transcript.nothing(duration)
         frames = max(self._decoder.n_frames(), 1)
         margin = (heard[1] - reference[1]) / frames
-        confidence = self._confidence(margin) * (self.config.lm_penalty if search == "lm" else 1.0)
+        confidence = self._confidence(margin) * (1.0 if search == "grammar" else self.config.fallback_penalty)
         return Transcript(normalise(heard[0]), round(confidence, 3), search, round(margin, 3), duration)
 
     # --- internals -----------------------------------------------------------------------------
@@ -133,20 +136,22 @@ class SpeechRecognizer:
         # The binding hands back exp(score); logmath.log recovers pocketsphinx's integer score.
         return hyp.hypstr, float(self._decoder.get_logmath().log(hyp.best_score))
 
-    def _decode_grammar(self, audio: bytes) -> tuple[str, float] | None:
+    def _decode_grammar(self, audio: bytes) -> tuple[tuple[str, float] | None, Search]:
         """The best *complete* grammar sentence among the first ``nbest`` hypotheses, or None.
 
         When no path reaches the grammar's end, pocketsphinx returns the best partial path ("good
         bye" for "goodbye", a prefix of "good bye robot"); a complete sentence is often just behind it.
         """
         best = self._decode("grammar", audio)
-        if best is None or self.grammar.accepts(best[0]):
-            return best
+        if best is None:
+            return None, "none"
+        if self.grammar.accepts(best[0]):
+            return best, "grammar"
         logmath = self._decoder.get_logmath()
         for hyp in itertools.islice(self._decoder.nbest(), self.config.nbest):
             if hyp.best_score > 0.0 and self.grammar.accepts(hyp.hypstr):
-                return hyp.hypstr, float(logmath.log(hyp.best_score))
-        return None
+                return (hyp.hypstr, float(logmath.log(hyp.best_score))), "nbest"
+        return None, "none"
 
     def _confidence(self, margin: float) -> float:
         z = (margin - self.config.margin_midpoint) / self.config.margin_scale
@@ -155,11 +160,27 @@ class SpeechRecognizer:
     def _known(self, word: str) -> bool:
         return self._decoder.lookup_word(word) is not None
 
+    def _apostrophe_spellings(self, words: set[str]) -> dict[str, str]:
+        """Dictionary spellings of words written without their apostrophe ("thats" -> "that's").
+
+        The NLU data spells them so on purpose (typed or misheard input); the recogniser should
+        output one spelling per sound, the one with the apostrophe.
+        """
+        spellings = {}
+        for word in sorted(w for w in words if not self._known(w)):
+            for cut in (1, 2):  # thats -> that's, dont -> don't, youre -> you're
+                candidate = f"{word[:-cut]}'{word[-cut:]}"
+                if len(word) > cut + 1 and self._known(candidate):
+                    spellings[word] = candidate
+                    break
+        return spellings
+
     def _add_compound_words(self, words: set[str]) -> None:
-        """Give an out-of-dictionary compound ("hairbrush") the pronunciation of its two parts."""
+        """Give an out-of-dictionary compound ("hairbrush") the pronunciation of its parts ("hair brush")."""
+        lookup = self._decoder.lookup_word
         for word in sorted(w for w in words if not self._known(w)):
             for cut in range(_MIN_COMPOUND_PART, len(word) - _MIN_COMPOUND_PART + 1):
-                head, tail = self._decoder.lookup_word(word[:cut]), self._decoder.lookup_word(word[cut:])
+                head, tail = lookup(word[:cut]), lookup(word[cut:])
                 if head and tail:
                     self._decoder.add_word(word, f"{head} {tail}", True)
                     log.info("pronouncing %r as %r + %r", word, word[:cut], word[cut:])

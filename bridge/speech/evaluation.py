@@ -73,7 +73,7 @@ def _joined(parts: list[Transcript]) -> Transcript:
         return parts[0]
     if not parts:
         return Transcript.nothing()
-    search: Search = "grammar" if all(p.search == "grammar" for p in parts) else "lm"
+    search: Search = "grammar" if all(p.search == "grammar" for p in parts) else parts[-1].search
     text = " ".join(p.text for p in parts if p.text)
     return Transcript(text, min(p.confidence for p in parts), search, None, sum(p.duration_s for p in parts))
 

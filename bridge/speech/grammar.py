@@ -80,6 +80,14 @@ class Grammar:
         """The same sentences with more labels (e.g. the ones the robot learned since start-up)."""
         return Grammar.build(self.sentences, [*self.labels, *labels])
 
+    def respelled(self, spellings: dict[str, str]) -> Grammar:
+        """The same grammar with words replaced by other spellings (duplicates then merge)."""
+
+        def respell(text: str) -> str:
+            return " ".join(spellings.get(w, w) for w in text.split())
+
+        return Grammar.build([respell(s) for s in self.sentences], [respell(label) for label in self.labels])
+
     def restricted(self, known: Callable[[str], bool]) -> Grammar:
         """Only the sentences and labels whose every word ``known`` accepts (the recogniser's dictionary)."""
         labels = [label for label in self.labels if all(known(w) for w in label.split())]

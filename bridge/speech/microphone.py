@@ -1,8 +1,8 @@
-"""The microphone as an AudioSource, through ``sounddevice`` (PortAudio).
+"""The microphone as an AudioSource and the speaker as an AudioSink, through ``sounddevice`` (PortAudio).
 
-sounddevice is imported only when a microphone is opened, and every way of failing (the module
-or PortAudio missing, no input device, a device that refuses 16 kHz mono) becomes one typed
-error, so ``chat --speech`` can tell the user why and fall back to typing.
+sounddevice is imported only when a device is opened, and every way of failing (the module or
+PortAudio missing, no such device, a device that refuses 16 kHz mono) becomes one typed error,
+so ``chat --speech`` can tell the user why and fall back to typing.
 """
 
 from __future__ import annotations
@@ -11,6 +11,8 @@ import logging
 from types import ModuleType, TracebackType
 from typing import Any
 
+import numpy as np
+
 from bridge.speech.audio import SAMPLE_RATE, SAMPLE_WIDTH
 
 log = logging.getLogger(__name__)
@@ -18,6 +20,10 @@ log = logging.getLogger(__name__)
 
 class MicrophoneUnavailable(RuntimeError):
     """No usable audio input: the reason is in the message."""
+
+
+class SpeakerUnavailable(RuntimeError):
+    """No usable audio output: the reason is in the message."""
 
 
 def _sounddevice() -> ModuleType:
@@ -73,3 +79,17 @@ class MicrophoneSource:
 
     def __exit__(self, *_exc: type[BaseException] | BaseException | TracebackType | None) -> None:
         self.close()
+
+
+class SpeakerSink:
+    """Plays 16-bit mono PCM on the default output device (blocking until it has been played)."""
+
+    def play(self, pcm: bytes, sample_rate: int) -> None:
+        try:
+            sd = _sounddevice()
+        except MicrophoneUnavailable as exc:
+            raise SpeakerUnavailable(str(exc)) from None
+        try:
+            sd.play(np.frombuffer(pcm, dtype=np.int16), samplerate=sample_rate, blocking=True)
+        except (sd.PortAudioError, ValueError) as exc:
+            raise SpeakerUnavailable(f"cannot play audio: {exc}") from None

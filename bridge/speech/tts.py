@@ -13,7 +13,7 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from bridge.speech.audio import SAMPLE_RATE, read_wav
+from bridge.speech.audio import SAMPLE_RATE, AudioSink, read_wav
 
 log = logging.getLogger(__name__)
 _TIMEOUT_S = 30.0
@@ -40,7 +40,7 @@ class EspeakSpeaker:
         self.voice = voice or Voice()
 
     def say(self, text: str) -> None:
-        """Speak through the default audio device (espeak-ng's own output)."""
+        """Speak through espeak-ng's own audio output (the system's default device)."""
         _run(self._command(text), stdin=None)
 
     def to_wav(self, text: str, path: Path) -> Path:
@@ -51,6 +51,10 @@ class EspeakSpeaker:
             stdin=raw,
         )
         return path
+
+    def speak_to(self, text: str, sink: AudioSink, workdir: Path) -> None:
+        """Say ``text`` through an AudioSink (the speaker via sounddevice, or files in tests)."""
+        sink.play(self.synthesise(text, workdir), SAMPLE_RATE)
 
     def synthesise(self, text: str, workdir: Path) -> bytes:
         """``text`` as 16 kHz mono int16 PCM (via a WAV file in ``workdir``)."""

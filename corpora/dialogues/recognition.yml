@@ -95,7 +95,7 @@ dialogues:
     expect: {state: idle}
 
   - name: the object is taken away while it is being recognised
-    settings: {showing_frames: 3}
+    settings: {showing_frames: 8, recognise_views: 10}   # taken away before 10 views
     knowledge: [mug]
     camera: synthetic:mug
     turns:

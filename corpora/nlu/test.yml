@@ -43,7 +43,7 @@ nlu:
   examples: |
     - Yes, exactly.
     - yeah thats it
-    - correct
+    - that is correct yes
     - yes, you're right
     - Yep, that's correct.
     - right on
@@ -98,16 +98,16 @@ nlu:
 
 - intent: greet
   examples: |
-    - Hi!
+    - Hi, robot!
     - hello robot how are you
     - hey there robot
     - good morning apprentice
-    - Hello there.
+    - hello hello
     - hi, nice to meet you
     - hey hey
     - evening
     - hi robot
-    - Hello?
+    - Hello? Anybody home?
 
 - intent: goodbye
   examples: |

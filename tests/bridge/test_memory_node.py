@@ -99,31 +99,31 @@ def test_learn_recognise_forget_over_zenoh(client: tuple[zenoh.Session, str], me
     assert [item["label"] for item in ask(session, protocol.MEMORY_LABELS, {})["labels"]] == ["bowl"]
 
 
-@pytest.mark.parametrize(
-    ("payload", "code"),
-    [
-        ({"label": "mug", "features": features(1, 0.0), "backbone": "another@9"}, "backbone_mismatch"),
-        ({"label": "", "features": features(1, 0.0), "backbone": BACKBONE}, "malformed"),
-        (
-            {
-                "label": "mug",
-                "features": {"dtype": "float32", "shape": [2, 2], "data": "AAAA"},
-                "backbone": BACKBONE,
-            },
-            "malformed",
-        ),
-        ({"label": "mug", "features": features(1, 0.0, dim=8), "backbone": BACKBONE}, "malformed"),
-        ({"label": "mug"}, "malformed"),
-    ],
-)
+BAD_LEARNING_REQUESTS = [
+    ({"label": "mug", "features": features(1, 0.0), "backbone": "another@9"}, "backbone_mismatch"),
+    ({"label": "", "features": features(1, 0.0), "backbone": BACKBONE}, "malformed"),
+    (
+        {
+            "label": "mug",
+            "features": {"dtype": "float32", "shape": [2, 2], "data": "AAAA"},
+            "backbone": BACKBONE,
+        },
+        "malformed",
+    ),
+    ({"label": "mug", "features": features(1, 0.0, dim=8), "backbone": BACKBONE}, "malformed"),
+    ({"label": "mug"}, "malformed"),
+]
+
+
 def test_bad_learning_requests_get_error_replies(
-    client: tuple[zenoh.Session, str], memory: MemoryProcess, payload: dict, code: str
+    client: tuple[zenoh.Session, str], memory: MemoryProcess
 ) -> None:
     session = client[0]
     ask(session, protocol.MEMORY_LEARN, {"label": "mug", "features": features(1, 0.0), "backbone": BACKBONE})
-    with pytest.raises(RemoteError) as error:
-        ask(session, protocol.MEMORY_LEARN, payload)
-    assert error.value.code == code
+    for payload, code in BAD_LEARNING_REQUESTS:
+        with pytest.raises(RemoteError) as error:
+            ask(session, protocol.MEMORY_LEARN, payload)
+        assert error.value.code == code, payload
     assert [item["label"] for item in ask(session, protocol.MEMORY_LABELS, {})["labels"]] == ["mug"]
 
 

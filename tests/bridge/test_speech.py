@@ -8,11 +8,23 @@ from pathlib import Path
 
 import pytest
 
-from bridge.speech.asr import SpeechRecognizer, Transcript, transcribe_source_first, transcribe_wav
-from bridge.speech.audio import SAMPLE_RATE, AudioFormatError, WavSource, read_wav, write_wav
+from bridge.speech.asr import (
+    SpeechRecognizer,
+    Transcript,
+    transcribe_source_first,
+    transcribe_wav,
+    transcripts,
+)
+from bridge.speech.audio import SAMPLE_RATE, AudioFormatError, WavSink, WavSource, read_wav, write_wav
 from bridge.speech.evaluation import synthesise_utterance, with_noise_floor, word_errors
 from bridge.speech.grammar import SLOT, Grammar, GrammarError
-from bridge.speech.microphone import MicrophoneSource, MicrophoneUnavailable, input_devices
+from bridge.speech.microphone import (
+    MicrophoneSource,
+    MicrophoneUnavailable,
+    SpeakerSink,
+    SpeakerUnavailable,
+    input_devices,
+)
 from bridge.speech.tts import EspeakSpeaker, SpeechOutputError
 from bridge.speech.vad import utterances
 
@@ -64,10 +76,12 @@ def test_grammar_rejects_unusable_input(tmp_path: Path) -> None:
         Grammar.build([f"this is a {SLOT}"], [])
 
 
-def test_recognizer_pronounces_compound_labels_and_drops_unknown_words(grammar: Grammar) -> None:
+def test_recognizer_fits_the_grammar_to_its_dictionary(grammar: Grammar) -> None:
     restricted = SpeechRecognizer(grammar.with_labels(["zorblax"])).grammar
     assert "hairbrush" in restricted.labels  # not in CMUdict: pronounced as hair + brush
     assert "zorblax" not in restricted.labels
+    assert "thats" in grammar.words() and "thats" not in restricted.words()  # respelled "that's"
+    assert "that's right" in restricted.sentences
 
 
 # --- recognition through the live path ----------------------------------------------------------------
@@ -98,14 +112,12 @@ def test_grammar_beats_the_default_language_model(grammar: Grammar, tmp_path: Pa
     assert lm_only.confidence < with_grammar.confidence
 
 
-def test_out_of_grammar_speech_falls_back_with_low_confidence(
-    recognizer: SpeechRecognizer, tmp_path: Path
-) -> None:
-    heard = transcribe_source_first(
-        recognizer, _say("please open the window and then close the door", tmp_path)
-    )
-    assert heard.search == "lm"
-    assert heard.confidence < 0.5
+def test_out_of_grammar_speech_gets_low_confidence(recognizer: SpeechRecognizer, tmp_path: Path) -> None:
+    """Forced onto the nearest grammar sentence (or the LM fallback), the words no longer fit the sound."""
+    said = "please open the window and then close the door"
+    heard = transcribe_source_first(recognizer, _say(said, tmp_path))
+    assert heard.text != said
+    assert heard.confidence < 0.5, heard
 
 
 def test_silence_and_noise_give_no_transcript(recognizer: SpeechRecognizer, tmp_path: Path) -> None:
@@ -117,7 +129,9 @@ def test_silence_and_noise_give_no_transcript(recognizer: SpeechRecognizer, tmp_
         recognizer.transcribe(b"\x00\x01\x02")
 
 
-def test_vad_cuts_two_utterances_with_their_margins(tmp_path: Path) -> None:
+def test_vad_cuts_two_utterances_and_each_is_transcribed(
+    recognizer: SpeechRecognizer, tmp_path: Path
+) -> None:
     speaker = EspeakSpeaker()
     pause = with_noise_floor(bytes(2 * SAMPLE_RATE), seed=3)  # 1 s of noise floor
     first, second = speaker.synthesise("what is this", tmp_path), speaker.synthesise("yes", tmp_path)
@@ -129,6 +143,8 @@ def test_vad_cuts_two_utterances_with_their_margins(tmp_path: Path) -> None:
     assert found[0].start_s == pytest.approx(1.0, abs=0.15)
     assert found[1].start_s == pytest.approx(2.0 + len(first) / (2 * SAMPLE_RATE), abs=0.15)
     assert len(found[0].pcm) > len(first)  # the speech plus silence margins
+    with WavSource(wav) as source:
+        assert [t.text for t in transcripts(recognizer, source)] == ["what is this", "yes"]
 
 
 # --- audio formats, speech output, microphone -----------------------------------------------------
@@ -154,6 +170,9 @@ def test_tts_writes_16_khz_speech_and_refuses_empty_text(tmp_path: Path) -> None
     assert len(read_wav(path)) > SAMPLE_RATE  # more than half a second of 16 kHz int16
     with pytest.raises(SpeechOutputError):
         speaker.to_wav("   ", tmp_path / "empty.wav")
+    sink = WavSink(tmp_path)
+    speaker.speak_to("I can't see right now", sink, tmp_path)
+    assert len(sink.written) == 1 and len(read_wav(sink.written[0])) > SAMPLE_RATE
 
 
 def test_missing_microphone_is_a_typed_error() -> None:
@@ -165,3 +184,15 @@ def test_missing_microphone_is_a_typed_error() -> None:
         pytest.skip("this machine has a microphone")
     with pytest.raises(MicrophoneUnavailable, match="no audio input device" if devices == [] else ""):
         MicrophoneSource()
+
+
+def test_missing_speaker_is_a_typed_error() -> None:
+    sd = pytest.importorskip("sounddevice")
+    try:
+        outputs = [d for d in sd.query_devices() if d.get("max_output_channels", 0) > 0]
+    except sd.PortAudioError:
+        outputs = []
+    if outputs:
+        pytest.skip("this machine has an audio output")
+    with pytest.raises(SpeakerUnavailable):
+        SpeakerSink().play(bytes(320), SAMPLE_RATE)

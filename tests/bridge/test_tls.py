@@ -125,9 +125,8 @@ def tls_endpoint(pki: Pki, tmp_path_factory: pytest.TempPathFactory) -> Iterator
         _wait_until_served(endpoint, pki, proc)
         yield endpoint
     finally:
-        proc.terminate()
-        _, err = proc.communicate(timeout=10)
-    assert proc.returncode == 0, err.decode()
+        returncode, err = _stop(proc)
+    assert returncode == 0, err
 
 
 def _free_port() -> int:
@@ -276,11 +275,19 @@ def test_nodes_reach_each_other_through_a_tls_router(pki: Pki, tmp_path: Path) -
             assert wait_alive(session, ROBOT, "echo", timeout=20), "the echo node never joined via the router"
             assert _echo_round_trip(session, timeout=10) == "You said: This is a mug"
     finally:
-        for proc in (node, router):
-            if proc is not None:
-                proc.terminate()
-                _, err = proc.communicate(timeout=10)
-                assert proc.returncode == 0, err.decode()
+        stopped = [_stop(proc) for proc in (node, router) if proc is not None]  # stop all, then check
+    for returncode, err in stopped:
+        assert returncode == 0, err
+
+
+def _stop(proc: subprocess.Popen[bytes]) -> tuple[int, str]:
+    proc.terminate()
+    try:
+        _, err = proc.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        _, err = proc.communicate()
+    return proc.returncode, err.decode(errors="replace")
 
 
 def test_example_configs_are_valid_zenoh_configs(repo_root: Path) -> None:

@@ -7,7 +7,7 @@ from dialogue_fakes import Rig
 
 from dialogue.config import DialogueConfig
 from dialogue.machine import STATES, TRANSITIONS, clean_label
-from dialogue.ports import CollectPurpose, CollectStatus, Recognition, Scene, SceneObject
+from dialogue.ports import CollectPurpose, CollectStatus, Intent, Recognition, Scene, SceneObject, Understood
 
 SEVERAL = Scene((SceneObject("a"), SceneObject("b")))
 
@@ -222,6 +222,60 @@ def test_correction_while_confirming() -> None:
     assert rig.state == "confirming_label"
 
 
+def name_rig() -> Rig:
+    rig = Rig()
+    rig.user("request_learn", "soda")
+    rig.user("reject")
+    assert rig.state == "asking_name"
+    return rig
+
+
+@pytest.mark.parametrize(
+    ("intent", "confidence"), [("request_learn", 0.41), ("out_of_scope", 0.9), ("confirm", 0.25)]
+)
+def test_bare_name_with_punctuation_is_a_name(intent: str, confidence: float) -> None:
+    # What a real NLU makes of "Soda can." / "Mug.": some intent, no entity, low confidence.
+    rig = name_rig()
+    said = rig.manager.on_user_utterance("Soda can.", understood=Understood(Intent(intent), confidence))
+    assert said == ["Did you say soda can?"]
+
+
+@pytest.mark.parametrize(("text", "intent"), [("Yes.", "confirm"), ("cancel", "cancel"), ("help", "help")])
+def test_a_sure_intent_is_not_taken_for_a_name(text: str, intent: str) -> None:
+    rig = name_rig()
+    said = rig.manager.on_user_utterance(text, understood=Understood(Intent(intent), 0.9))
+    assert not any("Did you say" in line for line in said)
+
+
+def test_confirm_with_a_new_name_is_a_name() -> None:
+    # "It's mug." comes out of the NLU as confirm + entity: a statement of the name, not a yes.
+    rig = name_rig()
+    assert rig.user("confirm", "mug") == ["Did you say mug?"]
+    assert rig.user("confirm", "cup") == ["Did you say cup?"]
+    assert rig.user("confirm", "cup") == ["Ok, could you show me the cup?"]
+
+
+def test_confirm_with_another_label_corrects_a_recognition() -> None:
+    rig = Rig()
+    rig.teach("shampoo")
+    rig.memory.answer = Recognition("shampoo", 0.9)
+    rig.user("recognize")
+    assert rig.views() == ["It's a shampoo."]
+    assert rig.user("confirm", "laundry detergent") == ["Did you say laundry detergent?"]
+
+
+def test_confirm_with_a_name_in_idle_teaches_it() -> None:
+    assert Rig().user("confirm", "mug") == ["Did you say mug?"]
+
+
+def test_name_asked_at_most_max_name_attempts_times() -> None:
+    rig = Rig(config=DialogueConfig(max_name_attempts=3))
+    assert rig.user("request_learn") == ["What is the name of the object?"]  # no name: attempt 1
+    assert rig.user("confirm") == ["What is the name of the object?"]
+    assert rig.user("recognize") == ["Sorry, I can't get the name right. Let's try again later."]
+    assert rig.state == "idle"
+
+
 def test_names_rejected_too_often() -> None:
     rig = Rig(config=DialogueConfig(max_name_attempts=2))
     rig.user("request_learn", "box")
@@ -337,6 +391,34 @@ def test_lost_again_after_reappearing_ends_learning() -> None:
     rig.views(CollectStatus.LOST, 12)
     assert rig.views(CollectStatus.LOST, 2)[0].startswith("I could only see the mug")
     assert rig.state == "idle"
+
+
+def test_an_empty_table_is_watched_until_the_deadline() -> None:
+    # Real vision reports "no object" after about a second; the user has views_timeout_s to show it.
+    rig = learning_rig()
+    first = rig.request
+    rig.clock.advance(10)
+    assert rig.views(CollectStatus.NO_OBJECT, 0) == []
+    assert rig.state == "learning" and rig.request.request_id != first.request_id
+    assert rig.request.timeout_s == pytest.approx(first.timeout_s - 10)
+    assert rig.views() == ["I finished learning the mug."]
+
+
+def test_an_empty_table_after_the_deadline_ends_learning() -> None:
+    rig = learning_rig()
+    rig.clock.advance(rig.manager.config.views_timeout_s)
+    assert rig.views(CollectStatus.NO_OBJECT, 0) == [
+        "I couldn't see the mug long enough, so I stopped learning it."
+    ]
+    assert rig.state == "idle"
+
+
+def test_a_lost_object_is_awaited_for_the_reappear_time_out() -> None:
+    rig = learning_rig()
+    rig.views(CollectStatus.LOST, 12)
+    assert rig.views(CollectStatus.NO_OBJECT, 0) == []
+    assert rig.state == "object_lost"
+    assert rig.advance(20) == ["I could only see the mug for a while, so I learned it from 12 views."]
 
 
 def test_nothing_shown_times_out() -> None:

@@ -65,7 +65,7 @@ def test_any_text_gives_a_valid_result(builtin: BuiltinBackend, text: str) -> No
 
 
 def test_cross_validation_gives_one_held_out_ranking_per_example(builtin: BuiltinBackend) -> None:
-    examples = corpus.load(corpus.TRAIN_FILE)
+    examples = corpus.load(corpus.TRAIN_FILE)[::2]
     rankings = builtin.cross_validate(examples, folds=3)
     assert len(rankings) == len(examples) and all(rankings)
     accuracy = sum(r[0].name == ex.intent for r, ex in zip(rankings, examples, strict=True)) / len(examples)

@@ -28,6 +28,8 @@ def _entity(text: str) -> str | None:
         ("get rid of the whisk", "whisk"),
         ("no its a tea kettle", "tea kettle"),  # ASR lost the apostrophe
         ("thats a salt shaker", "salt shaker"),
+        ("delete banana from your memory", "banana"),  # the imperative misparsed as an adjective
+        ("this is a name tag", "name tag"),  # ...but a teaching verb inside a phrase stays
     ],
 )
 def test_entity(text: str, entity: str) -> None:

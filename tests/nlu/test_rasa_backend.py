@@ -6,6 +6,7 @@ import logging
 import os
 import signal
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -75,8 +76,9 @@ def test_an_http_error_is_out_of_scope_not_a_crash(fake_rasa: Path, tmp_path: Pa
 
 
 def test_missing_rasa_falls_back_to_builtin_with_one_warning(
-    tmp_path: Path, caplog: pytest.LogCaptureFixture
+    tmp_path: Path, caplog: pytest.LogCaptureFixture, monkeypatch: pytest.MonkeyPatch, builtin: BuiltinBackend
 ) -> None:
+    monkeypatch.setattr("nlu.factory.BuiltinBackend", lambda *args, **kwargs: builtin)  # skip retraining
     with caplog.at_level(logging.WARNING):
         backend = create_backend(_config(tmp_path / "no" / "rasa", tmp_path))
     assert isinstance(backend, BuiltinBackend)
@@ -87,3 +89,11 @@ def test_missing_rasa_falls_back_to_builtin_with_one_warning(
 def test_unknown_backend_is_a_clear_error() -> None:
     with pytest.raises(ValueError, match="unknown NLU backend"):
         create_backend(NLUConfig(backend="dialogflow"))
+
+
+def test_a_failed_calibration_keeps_rasa_with_the_fixed_threshold(fake_rasa: Path, tmp_path: Path) -> None:
+    config = _config(fake_rasa, tmp_path)
+    config = replace(config, rasa=replace(config.rasa, threshold_folds=2))  # the fake cannot run folds
+    with RasaBackend(config) as backend:
+        assert backend.threshold == 0.5
+        assert backend.parse("hello").intent == "greet"

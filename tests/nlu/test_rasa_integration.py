@@ -14,7 +14,7 @@ from nlu import NLUConfig, RasaConfig, corpus
 from nlu.evaluation import score_backend
 from nlu.rasa_backend import RasaBackend
 
-pytestmark = pytest.mark.rasa
+pytestmark = [pytest.mark.rasa, pytest.mark.slow]
 
 
 @pytest.fixture(scope="module")

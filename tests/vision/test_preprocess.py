@@ -134,6 +134,20 @@ def test_view_gate_reasons() -> None:
     assert not accepted and "too small" in reason
 
 
+def test_view_gate_keeps_a_turning_thin_object_stable() -> None:
+    gate = ViewGate(PreprocessConfig())
+    v, u = np.indices((200, 200)) - 100.0
+    verdicts = []
+    for angle in np.radians([0, 12, 24, 36]):  # a toothbrush-like bar the user turns
+        along = u * np.cos(angle) + v * np.sin(angle)
+        across = -u * np.sin(angle) + v * np.cos(angle)
+        verdicts.append(gate.judge(3, (np.abs(along) < 70) & (np.abs(across) < 5), 1.0, False))
+    assert [accepted for accepted, _ in verdicts] == [False, True, True, True]
+    longer = (np.abs(u) < 70) & (np.abs(v) < 12)  # suddenly twice as wide: a hand merged with it
+    accepted, reason = gate.judge(3, longer, 1.0, False)
+    assert not accepted and "unstable" in reason
+
+
 @pytest.mark.parametrize("margin", [0.0, 0.25])
 def test_square_box_is_square_and_contains_the_mask(margin: float) -> None:
     mask = np.zeros((200, 300), bool)

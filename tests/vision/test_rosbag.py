@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import io
+import logging
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from PIL import Image
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import Stores, get_typestore
@@ -124,6 +127,41 @@ def test_float_depth_and_ros1_bags(tmp_path: Path) -> None:
     frames = list(open_source(f"rosbag:{path}", **TIAGO).frames())
     assert len(frames) == 3
     assert frames[-1].depth[4, 4] == pytest.approx(0.82, abs=1e-6)
+
+
+def _png(array: np.ndarray) -> np.ndarray:
+    out = io.BytesIO()
+    Image.fromarray(array).save(out, format="PNG")
+    return np.frombuffer(out.getvalue(), dtype=np.uint8)
+
+
+def test_compressed_colour_and_depth_topics(tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    """image_transport's ``compressed`` colour and ``compressedDepth`` depth, as Tiago bags often hold."""
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    compressed = "sensor_msgs/msg/CompressedImage"
+    colours = []
+    with Writer2(tmp_path / "bag", version=8) as writer:
+        c_color = writer.add_connection(TIAGO["color_topic"], compressed, typestore=ts)
+        c_depth = writer.add_connection(TIAGO["depth_topic"], compressed, typestore=ts)
+        c_info = writer.add_connection(TIAGO["info_topic"], "sensor_msgs/msg/CameraInfo", typestore=ts)
+        for i in range(3):
+            rgb, z, _color, _depth, info = _messages(ts, i, "16UC1")
+            colours.append(rgb)
+            header = info.header
+            data = _png(rgb) if i != 1 else np.frombuffer(b"not an image", dtype=np.uint8)
+            color = ts.types[compressed](header=header, format="rgb8; png compressed rgb8", data=data)
+            mm = np.rint(z * 1000).astype(np.uint16)
+            depth_data = np.concatenate([np.zeros(12, np.uint8), _png(mm)])
+            depth = ts.types[compressed](header=header, format="16UC1; compressedDepth png", data=depth_data)
+            t_ns = 100 * 1_000_000_000 + i * 100_000_000
+            for conn, msg in ((c_info, info), (c_color, color), (c_depth, depth)):
+                writer.write(conn, t_ns, ts.serialize_cdr(msg, msg.__msgtype__))
+    with caplog.at_level(logging.WARNING):
+        frames = list(open_source(f"rosbag:{tmp_path / 'bag'}", **TIAGO).frames())
+    assert len(frames) == 2  # the frame whose colour does not decode is skipped, with a warning
+    assert "does not decode" in caplog.text
+    np.testing.assert_array_equal(frames[1].color, colours[2])
+    assert np.isnan(frames[1].depth[0, 0]) and frames[1].depth[3, 3] == pytest.approx(0.82, abs=1e-6)
 
 
 def test_bag_without_the_named_topics_is_a_clear_error(tmp_path: Path) -> None:

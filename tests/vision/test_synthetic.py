@@ -23,6 +23,7 @@ from vision.synthetic import (
     session_ids,
 )
 from vision.synthetic.corpus import CorpusPlan, generate
+from vision.synthetic.preview import contact_sheet
 from vision.synthetic.sensor import SurfaceInfo, noisy_color, noisy_depth
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -95,6 +96,11 @@ def test_adding_a_category_is_adding_yaml(tmp_path: Path) -> None:
             "unknown colour",
         ),
         ("id: broken\nparts: [unclosed\n", "not valid YAML"),
+        (
+            "id: broken\nparts:\n  a: {shape: sphere, radius: 1, texture: {pattern: plaid}}\n"
+            "instances: [{}]\n",
+            "plaid",
+        ),
         ("id: other\nparts:\n  a: {shape: sphere, radius: 0.1}\ninstances: [{}]\n", "file name"),
     ],
 )
@@ -198,6 +204,17 @@ def test_missing_depth_appears_at_object_edges(mug_pair: tuple[list[RGBDFrame], 
     assert ring_lost > 3 * np.isnan(frame.depth[far & (frame.depth > 0.5)]).mean()
 
 
+def test_dark_and_transparent_objects_lose_depth() -> None:
+    still = ShowingConfig(with_hand=False)
+    lost = {}
+    for category, instance in (("remote_control", 1), ("glass", 1), ("mug", 2)):
+        frame = render_showing(category, instance, 2, n_frames=1, config=still)[0]
+        mask = np.asarray(frame.metadata["mask"])
+        lost[category] = float(np.isnan(frame.depth[mask]).mean())
+    assert lost["remote_control"] > 0.3 and lost["glass"] > 0.3  # black plastic, glass
+    assert lost["mug"] < 0.1  # white ceramic under soft light
+
+
 def test_sensor_model_on_a_flat_wall() -> None:
     cfg = SensorConfig(speckle=0.0)
     rng = np.random.default_rng(0)
@@ -256,18 +273,24 @@ def test_corpus_generation_is_cached(tmp_path: Path) -> None:
     assert generate(tmp_path, plan)["showings_reused"] == 3
 
 
-def test_corpus_cli_lists_and_shows(tmp_path: Path) -> None:
+def test_corpus_cli_lists_and_refuses_unknown_categories() -> None:
     """The ``apprentice corpus`` verb (run as a process: tests of vision never import the bridge)."""
     run = [sys.executable, "-m", "bridge.cli", "corpus"]
     listed = subprocess.run([*run, "list", "--json"], capture_output=True, text=True, check=True, cwd=ROOT)
     doc = json.loads(listed.stdout)
     assert len(doc["categories"]) >= 26 and len(doc["base_categories"]) >= 20
     assert {"id": "mug", "instances": [1, 2, 3], "sessions": [1, 2, 3, 4]} in doc["categories"]
-    sheet = tmp_path / "apple.png"
-    subprocess.run([*run, "show", "apple", "--frames", "2", "--out", str(sheet)], check=True, cwd=ROOT)
-    from PIL import Image
-
-    with Image.open(sheet) as im:
-        assert im.size == (4 * 320, 3 * 2 * 240)  # colour, depth, masks, truth; 2 frames of 3 instances
     bad = subprocess.run([*run, "show", "spaceship"], capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "unknown category" in bad.stderr
+
+
+def test_contact_sheet_shows_colour_depth_masks_and_truth(
+    mug_pair: tuple[list[RGBDFrame], list[RGBDFrame]],
+) -> None:
+    noisy, _ = mug_pair
+    held = next(f for f in noisy if f.metadata["hand"])
+    sheet = contact_sheet([noisy[0], held])
+    assert sheet.shape == (2 * 240, 4 * 320, 3)
+    colour, depth, masks = sheet[:240, :320], sheet[:240, 320:640], sheet[240:, 640:960]
+    assert colour.std() > 10 and depth.std() > 10
+    assert ((masks == (60, 230, 60)).all(axis=2)).any() and ((masks == (230, 50, 50)).all(axis=2)).any()

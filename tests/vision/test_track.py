@@ -77,3 +77,14 @@ def test_focus_is_the_moving_object_among_several() -> None:
 def test_only_object_is_the_focus() -> None:
     history = _run([[cube(0.0, 0.0, 0.08)]] * 3)
     assert history[-1][1] == history[-1][0][0].track_id
+
+
+def test_fingertips_seen_before_their_arm_do_not_stay_a_track() -> None:
+    mug = cube(-0.2, 0.0, 0.08)
+    tips = cube(0.15, 0.0, 0.03, (220, 170, 140))
+    arm: Box = ((0.16, -0.015, 0.0), (0.6, 0.03, 0.03), (220, 170, 140))  # joins the tips, off the table
+    scenes = [[mug]] * 10 + [[mug, tips]] + [[mug, tips, arm]] * 3
+    history = _run(scenes)
+    assert {s.track_id for s in history[10][0]} == {1, 2}  # the tips alone look like a new object
+    states, focus = history[-1]
+    assert [s.track_id for s in states] == [1] and focus == 1

@@ -153,7 +153,8 @@ class ImageDirSource(Source):
                 raise SourceError(
                     f"{path}: depth PNG must be single-channel 16-bit, got {raw.dtype} {raw.shape}"
                 )
-            depth = raw.astype(np.float32) * np.float32(self.depth_scale)
+            # divide (as vision.frame's 16UC1 decoder does) so millimetres give the same float32 metres
+            depth = raw.astype(np.float32) / np.float32(1.0 / self.depth_scale)
         if depth.ndim != 2:
             raise SourceError(f"{path}: depth must be a 2-D array, got shape {depth.shape}")
         depth[~np.isfinite(depth) | (depth <= 0)] = np.nan

@@ -6,19 +6,22 @@ driver's (a Tiago's Xtion publishes ``/xtion/rgb/image_raw``, ``/xtion/depth_reg
 and ``/xtion/rgb/camera_info``). Colour and depth are paired by header stamp (nearest within
 ``tolerance`` seconds, like message_filters' ApproximateTime), streaming in bag order.
 
-Supported encodings: colour ``rgb8 bgr8 rgba8 bgra8 mono8``; depth ``16UC1``/``mono16`` (millimetres)
-and ``32FC1`` (metres). A message that cannot be used (other encoding, size mismatch, truncated data)
-is skipped with a warning; a bag without the named topics is an error that lists the topics it has.
+Supported encodings: colour ``rgb8 bgr8 rgba8 bgra8 mono8`` or ``CompressedImage`` (jpeg/png); depth
+``16UC1``/``mono16`` (millimetres), ``32FC1`` (metres) or ``16UC1; compressedDepth``. A message that
+cannot be used (other encoding, size mismatch, truncated data) is skipped with a warning; a bag
+without the named topics is an error that lists the topics it has.
 """
 
 from __future__ import annotations
 
+import io
 import logging
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from PIL import Image, UnidentifiedImageError
 
 from vision.frame import CameraIntrinsics, RGBDFrame
 from vision.sources.base import Source, SourceError
@@ -26,6 +29,7 @@ from vision.sources.base import Source, SourceError
 log = logging.getLogger(__name__)
 IMAGE = "sensor_msgs/msg/Image"
 INFO = "sensor_msgs/msg/CameraInfo"
+COMPRESSED = "sensor_msgs/msg/CompressedImage"
 _CHANNELS = {
     "rgb8": (3, False),
     "bgr8": (3, True),
@@ -59,13 +63,15 @@ class RosbagSource(Source):
         except Exception as exc:  # rosbags raises its own hierarchy, and OSError/KeyError on bad files
             raise SourceError(f"{self.path}: not a readable ROS bag ({type(exc).__name__}: {exc})") from None
         have = {c.topic: c.msgtype for c in self.reader.connections}
-        need = {"color": IMAGE, "depth": IMAGE} | ({} if intrinsics else {"info": INFO})
-        for role, msgtype in need.items():
+        images = (IMAGE, COMPRESSED)
+        need = {"color": images, "depth": images} | ({} if intrinsics else {"info": (INFO,)})
+        for role, msgtypes in need.items():
             topic = self.topics[role]
-            if have.get(topic) != msgtype:
+            if have.get(topic) not in msgtypes:
                 self.close()
                 listing = ", ".join(f"{t} ({m})" for t, m in sorted(have.items())) or "none"
-                problem = "is missing" if topic not in have else f"is {have[topic]}, not {msgtype}"
+                expected = " or ".join(msgtypes)
+                problem = "is missing" if topic not in have else f"is {have[topic]}, not {expected}"
                 raise SourceError(
                     f"{self.path}: {role} topic {topic!r} {problem}; the bag has: {listing}"
                     f" (pass {role}_topic=...{' or intrinsics=...' if role == 'info' else ''})"
@@ -143,7 +149,20 @@ def _rows(msg: Any, bytes_per_pixel: int) -> np.ndarray:
     return data[: msg.step * msg.height].reshape(msg.height, msg.step)[:, :row]
 
 
+def _decompress(data: Any, what: str) -> np.ndarray:
+    try:
+        with Image.open(io.BytesIO(bytes(np.asarray(data, dtype=np.uint8)))) as im:
+            return np.asarray(im)
+    except (OSError, UnidentifiedImageError) as exc:
+        raise ValueError(f"compressed {what} image does not decode ({exc})") from None
+
+
 def _color(msg: Any) -> np.ndarray:
+    if hasattr(msg, "format"):  # sensor_msgs/CompressedImage (jpeg/png, image_transport "compressed")
+        img = _decompress(msg.data, "colour")
+        if img.ndim == 2:
+            img = np.repeat(img[:, :, None], 3, axis=2)
+        return np.ascontiguousarray(img[:, :, :3])  # JPEG/PNG hold true colours whatever the source order
     if msg.encoding not in _CHANNELS:
         raise ValueError(f"colour encoding {msg.encoding!r} not supported (use {', '.join(_CHANNELS)})")
     channels, bgr = _CHANNELS[msg.encoding]
@@ -155,6 +174,15 @@ def _color(msg: Any) -> np.ndarray:
 
 
 def _depth(msg: Any) -> np.ndarray:
+    if hasattr(msg, "format"):  # compressedDepth: a 12-byte config header, then a 16-bit PNG of mm
+        if "16UC1" not in msg.format or "compressedDepth" not in msg.format:
+            raise ValueError(
+                f"compressed depth format {msg.format!r} not supported (use 16UC1 compressedDepth)"
+            )
+        mm = _decompress(np.asarray(msg.data, dtype=np.uint8)[12:], "depth").astype(np.uint16)
+        depth = mm.astype(np.float32) / np.float32(1000.0)
+        depth[mm == 0] = np.nan
+        return depth
     order = ">" if msg.is_bigendian else "<"
     if msg.encoding in ("16UC1", "mono16"):
         mm = _rows(msg, 2).copy().view(f"{order}u2").reshape(msg.height, msg.width)

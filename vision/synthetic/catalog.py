@@ -26,6 +26,7 @@ import numpy as np
 import yaml
 
 from vision.synthetic.shapes import Mesh, ShapeError, build
+from vision.synthetic.textures import PATTERNS
 
 log = logging.getLogger(__name__)
 
@@ -247,28 +248,15 @@ def _instance(
         raise CatalogError(f"{where}: overrides unknown parts {sorted(unknown)}")
     built = []
     for name, base_spec in parts.items():
-        spec = copy.deepcopy(base_spec)
-        spec.update(overrides.get(name) or {})
+        override = overrides.get(name) or {}
+        if not isinstance(base_spec, dict) or not isinstance(override, dict):
+            raise CatalogError(f"{where} part {name!r}: a part and its override must be mappings")
+        spec = {**copy.deepcopy(base_spec), **override}
         if spec.pop("omit", False):
             continue
-        color = _resolve(spec.pop("color", "white"), slots, palette, f"{where} part {name!r}")
         layers = textures.get(name, spec.pop("texture", []))
         spec.pop("texture", None)
-        layers = [layers] if isinstance(layers, dict) else list(layers)
-        resolved_layers = [
-            {
-                k: (_resolve(v, slots, palette, f"{where} part {name!r}") if k.startswith("color") else v)
-                for k, v in layer.items()
-            }
-            for layer in layers
-        ]
-        material_name = spec.pop("material", "plastic")
-        if material_name not in materials:
-            raise CatalogError(f"{where} part {name!r}: unknown material {material_name!r}")
-        position = _triple(spec.pop("position", [0.0, 0.0, 0.0]), f"{where} part {name!r} position")
-        rotation = _triple(spec.pop("rotation", [0.0, 0.0, 0.0]), f"{where} part {name!r} rotation")
-        material = materials[material_name]
-        built.append(PartDef(name, spec, position, rotation, color, material, resolved_layers))
+        built.append(_part(f"{where} part {name!r}", name, spec, layers, slots, palette, materials))
     scale = inst.get("scale", [1.0, 1.0, 1.0])
     if isinstance(scale, int | float):
         scale = [scale] * 3
@@ -281,6 +269,39 @@ def _instance(
     return InstanceDef(cat_id, number, built, (float(scale[0]), float(scale[1]), float(scale[2])), str(path))
 
 
+def _part(
+    where: str,
+    name: str,
+    spec: dict[str, Any],
+    layers: Any,
+    slots: dict[str, Any],
+    palette: dict[str, RGB],
+    materials: dict[str, Material],
+) -> PartDef:
+    """One part of an instance: colours resolved, textures and material checked."""
+    color = resolve_color(spec.pop("color", "white"), slots, palette, where)
+    layers = [layers] if isinstance(layers, dict) else layers
+    if not isinstance(layers, list) or not all(isinstance(x, dict) for x in layers):
+        raise CatalogError(f"{where}: texture must be a layer mapping or a list of them")
+    for layer in layers:
+        if layer.get("pattern") not in PATTERNS:
+            known = ", ".join(sorted(PATTERNS))
+            raise CatalogError(f"{where}: unknown texture pattern {layer.get('pattern')!r} (known: {known})")
+    resolved = [
+        {
+            k: (resolve_color(v, slots, palette, where) if k.startswith("color") else v)
+            for k, v in layer.items()
+        }
+        for layer in layers
+    ]
+    material_name = spec.pop("material", "plastic")
+    if material_name not in materials:
+        raise CatalogError(f"{where}: unknown material {material_name!r}")
+    position = _triple(spec.pop("position", [0.0, 0.0, 0.0]), f"{where} position")
+    rotation = _triple(spec.pop("rotation", [0.0, 0.0, 0.0]), f"{where} rotation")
+    return PartDef(name, spec, position, rotation, color, materials[material_name], resolved)
+
+
 def _triple(value: Any, where: str) -> tuple[float, float, float]:
     numbers = isinstance(value, list | tuple) and all(isinstance(x, int | float) for x in value)
     if not numbers or len(value) != 3:
@@ -288,7 +309,7 @@ def _triple(value: Any, where: str) -> tuple[float, float, float]:
     return (float(value[0]), float(value[1]), float(value[2]))
 
 
-def _resolve(value: Any, slots: dict[str, Any], palette: dict[str, RGB], where: str) -> RGB:
+def resolve_color(value: Any, slots: dict[str, Any], palette: dict[str, RGB], where: str) -> RGB:
     """A colour given as a slot name, a palette name or [r, g, b]."""
     seen = 0
     while isinstance(value, str) and value in slots and seen < 4:

@@ -22,6 +22,7 @@ SKIN_TONES = ((0.96, 0.80, 0.69), (0.87, 0.67, 0.52), (0.70, 0.50, 0.36), (0.45,
 SLEEVES = ((0.15, 0.2, 0.45), (0.5, 0.5, 0.5), (0.6, 0.15, 0.15), (0.1, 0.1, 0.1), (0.85, 0.85, 0.8))
 SKIN = Material(specular=0.08, shininess=12.0)
 CLOTH = Material(specular=0.0, shininess=1.0)
+FINGER_REACH = 0.075  # palm centre to curled fingertips along the fingers (m), before per-hand scaling
 
 
 def _pose(x: float, y: float, z: float, ry: float = 0.0, rz: float = 0.0, rx: float = 0.0) -> F64:
@@ -68,6 +69,6 @@ def grasp_pose(target: F64, radius: float, azimuth_deg: float, elevation_deg: fl
     y_axis = np.cross(z_axis, forward)
     pose = np.eye(4)
     pose[:3, 0], pose[:3, 1], pose[:3, 2] = forward, y_axis, z_axis
-    # palm beside the object: back along the arm by the radius, fingertips wrap across its face
-    pose[:3, 3] = target + towards_user * (radius + 0.02)
+    # palm beside the object, far enough that the curled fingertips end about at its surface
+    pose[:3, 3] = target + towards_user * (radius + FINGER_REACH)
     return pose

@@ -13,6 +13,7 @@ light, gamma-encoded by the sensor model. Timings are in docs/CORPUS.md.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -57,7 +58,7 @@ class Renderer:
 
     The background (table, wall, floor) is ray cast and shaded once; each frame then casts only the
     rays inside the image box of the moving surfaces, and shadow rays from the background pixels the
-    moving surfaces can shadow, which keeps a frame at a few tens of milliseconds.
+    moving surfaces can shadow, so a frame costs little more than the pixels the object and hand cover.
     """
 
     def __init__(self, background: list[Surface], camera: Camera, lighting: Lighting) -> None:
@@ -70,60 +71,46 @@ class Renderer:
         scene = _scene(background)
         bg = _shade(scene, background, self.rays, np.arange(len(self.rays)), self.view, lighting)
         lit = _lit(scene, bg.points, bg.normal, lighting.direction)
-        n = len(self.rays)
-        f32 = np.float32  # per-frame copies of these arrays are the bulk of a frame's memory traffic
-        self.t = np.full(n, np.inf, f32)
-        self.t[bg.idx] = bg.t
-        self.ambient = np.zeros((n, 3), f32)
-        self.direct = np.zeros((n, 3), f32)
-        self.ambient[bg.idx], self.direct[bg.idx] = bg.ambient, bg.direct
-        self.lit = np.zeros(n, f32)
-        self.lit[bg.idx] = lit
-        self.points = np.zeros((n, 3))
-        self.points[bg.idx] = bg.points
-        self.normal = np.zeros((n, 3))
-        self.normal[bg.idx] = bg.normal
-        self.facing = np.ones(n, f32)
-        self.facing[bg.idx] = bg.facing
-        self.luminance = np.ones(n, f32)
-        self.luminance[bg.idx] = bg.luminance
-        self.dropout = np.zeros(n, dtype=np.float32)
-        self.dropout[bg.idx] = bg.dropout
-        self.labels = np.full(n, -1, dtype=np.int8)
-        self.labels[bg.idx] = bg.labels
+        n, idx = len(self.rays), bg.idx
+        # float32: the per-frame copies of these arrays are the bulk of a frame's memory traffic
+        self.depth = _scatter(n, idx, bg.t, np.nan, np.float32)
+        self.ambient = _scatter(n, idx, bg.ambient, 0.0, np.float32)
+        self.direct = _scatter(n, idx, bg.direct, 0.0, np.float32)
+        self.lit = _scatter(n, idx, lit, 0.0, np.float32)
+        self.linear = self.ambient + self.direct * self.lit[:, None]
+        self.cos = _scatter(n, idx, np.abs(bg.facing), 1.0, np.float32)
+        self.luminance = _scatter(n, idx, bg.luminance, 1.0, np.float32)
+        self.dropout = _scatter(n, idx, bg.dropout, 0.0, np.float32)
+        self.labels = _scatter(n, idx, bg.labels, -1, np.int8)
+        self.points = _scatter(n, idx, bg.points, 0.0, np.float64)
+        self.normal = _scatter(n, idx, bg.normal, 0.0, np.float64)
 
     def render(self, moving: list[Surface]) -> Rendered:
-        """One frame with the ``moving`` surfaces (object, hand) added to the background."""
-        t, labels = self.t.copy(), self.labels.copy()
-        ambient, direct, lit = self.ambient.copy(), self.direct.copy(), self.lit.copy()
-        facing, luminance, dropout = self.facing.copy(), self.luminance.copy(), self.dropout.copy()
+        """One frame with the ``moving`` surfaces (object, hand) added to the background.
+
+        Only the pixels the moving surfaces cover or shadow are computed; the rest is copied.
+        """
+        linear, depth, labels = self.linear.copy(), self.depth.copy(), self.labels.copy()
+        cos, luminance, dropout = self.cos.copy(), self.luminance.copy(), self.dropout.copy()
         roi = (0, 0, 0, 0)
         if moving:
             scene = _scene(moving)
             roi = self._box(np.concatenate([s.mesh.vertices for s in moving]))
-            idx = _box_indices(roi, self.shape)
-            fg = _shade(scene, moving, self.rays, idx, self.view, self.lighting)
-            near = fg.t < t[fg.idx]
-            fg_idx = fg.idx[near]
-            t[fg_idx], labels[fg_idx] = fg.t[near], fg.labels[near]
-            ambient[fg_idx], direct[fg_idx] = fg.ambient[near], fg.direct[near]
-            facing[fg_idx], luminance[fg_idx], dropout[fg_idx] = (
-                fg.facing[near],
-                fg.luminance[near],
-                fg.dropout[near],
-            )
-            lit[fg_idx] = _lit(scene, fg.points[near], fg.normal[near], self.lighting.direction)
+            fg = _shade(scene, moving, self.rays, _box_indices(roi, self.shape), self.view, self.lighting)
+            near = ~(fg.t >= depth[fg.idx])  # also where the background had no depth (NaN)
+            idx = fg.idx[near]
+            lit = _lit(scene, fg.points[near], fg.normal[near], self.lighting.direction)
+            linear[idx] = fg.ambient[near] + fg.direct[near] * lit[:, None]
+            depth[idx], labels[idx], cos[idx] = fg.t[near], fg.labels[near], np.abs(fg.facing[near])
+            luminance[idx], dropout[idx] = fg.luminance[near], fg.dropout[near]
             # background pixels the moving surfaces may shadow: the box of their shadow on the table
             shadow_idx = _box_indices(self._shadow_box(moving), self.shape)
             shadow_idx = shadow_idx[(labels[shadow_idx] == BACKGROUND) & (self.lit[shadow_idx] > 0)]
-            lit[shadow_idx] = _lit(
-                scene, self.points[shadow_idx], self.normal[shadow_idx], self.lighting.direction
-            )
-        linear = ambient + direct * lit[:, None]
-        depth = np.where(np.isfinite(t), t, np.float32(np.nan))
+            lit = _lit(scene, self.points[shadow_idx], self.normal[shadow_idx], self.lighting.direction)
+            linear[shadow_idx] = self.ambient[shadow_idx] + self.direct[shadow_idx] * lit[:, None]
         info = SurfaceInfo(
             depth=depth.reshape(self.shape),
-            cos_incidence=np.abs(facing).reshape(self.shape),
+            cos_incidence=cos.reshape(self.shape),
             luminance=luminance.reshape(self.shape),
             dropout=dropout.reshape(self.shape),
         )
@@ -155,6 +142,15 @@ class Renderer:
         along = np.clip(pts[:, 2], 0.0, None) / max(-d[2], 1e-3)
         shadow = pts + along[:, None] * d
         return self._box(np.concatenate([pts, shadow]))
+
+
+def _scatter(
+    n: int, idx: npt.NDArray[np.int64], values: npt.NDArray[Any], fill: float, dtype: type
+) -> npt.NDArray[Any]:
+    """A per-pixel array of ``n`` entries: ``values`` at ``idx``, ``fill`` elsewhere."""
+    out = np.full((n, *values.shape[1:]), fill, dtype=dtype)
+    out[idx] = values
+    return out
 
 
 def _box_indices(roi: tuple[int, int, int, int], shape: tuple[int, int]) -> npt.NDArray[np.int64]:

@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from vision.frame import CameraIntrinsics
-from vision.synthetic.catalog import RGB, Catalog, CatalogError, Material, _resolve
+from vision.synthetic.catalog import RGB, Catalog, CatalogError, Material, resolve_color
 from vision.synthetic.shapes import Mesh, box
 
 F64 = npt.NDArray[np.float64]
@@ -144,10 +144,10 @@ def _surface(catalog: Catalog, loc: dict[str, Any], name: str, where: str) -> Su
     spec = loc.get(name)
     if not isinstance(spec, dict):
         raise CatalogError(f"{where}: location needs a {name!r} mapping")
-    colour = _resolve(spec.get("color", "white"), {}, catalog.palette, f"{where} {name}")
+    colour = resolve_color(spec.get("color", "white"), {}, catalog.palette, f"{where} {name}")
     layers = [
         {
-            k: (_resolve(v, {}, catalog.palette, f"{where} {name}") if k.startswith("color") else v)
+            k: (resolve_color(v, {}, catalog.palette, f"{where} {name}") if k.startswith("color") else v)
             for k, v in layer.items()
         }
         for layer in spec.get("texture", [])

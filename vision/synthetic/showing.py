@@ -192,7 +192,8 @@ class _Plan:
     @classmethod
     def draw(cls, inst: InstanceDef, n: int, cfg: ShowingConfig, rng: np.random.Generator) -> _Plan:
         extent = inst.extent()
-        radius = float(np.linalg.norm(extent[1, :2] - extent[0, :2]) / 2)
+        half = (extent[1, :2] - extent[0, :2]) / 2
+        radius = float(half.min() + np.linalg.norm(half)) / 2  # between a face and a corner of the box
         height = float(extent[1, 2])
         direction = rng.uniform(0, 2 * math.pi)
         azimuth = float(rng.choice([rng.uniform(35, 145), rng.uniform(-20, 20), rng.uniform(160, 200)]))

@@ -1,0 +1,59 @@
+"""A spoken conversation for ``chat --speech``: the microphone through VAD and ASR in, espeak-ng out.
+
+The grammar covers the NLU training sentences with every object name of the corpus, so the
+recogniser hears the words a teaching conversation uses; the transcript's confidence reaches the
+dialogue (``speech/in`` ``source="asr"``), which asks to repeat when it is low.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+from bridge.nodes.io import Heard
+from bridge.paths import CORPORA
+from bridge.speech.asr import SpeechRecognizer, transcripts
+from bridge.speech.audio import AudioSource
+from bridge.speech.grammar import Grammar
+from bridge.speech.tts import EspeakSpeaker
+
+NLU_DATA = CORPORA / "nlu" / "nlu.yml"
+
+
+class SpokenInput:
+    """Utterances heard on an audio source (a microphone, or a WAV file in tests)."""
+
+    def __init__(self, source: AudioSource, recognizer: SpeechRecognizer) -> None:
+        self.source = source
+        self.recognizer = recognizer
+
+    def utterances(self) -> Iterator[Heard]:
+        for heard in transcripts(self.recognizer, self.source):
+            yield Heard(heard.text, "asr", heard.confidence)
+
+
+class SpokenVoice:
+    """Says the robot's lines with espeak-ng, and shows them too."""
+
+    def __init__(self, speaker: EspeakSpeaker | None = None) -> None:
+        self.speaker = speaker or EspeakSpeaker()
+
+    def say(self, text: str) -> None:
+        print(f"robot> {text}", flush=True)
+        self.speaker.say(text)
+
+
+def teaching_grammar(nlu_data: Path = NLU_DATA) -> Grammar:
+    """The NLU sentences, with the corpus's object names in the object slot."""
+    from vision.synthetic import list_categories
+
+    return Grammar.from_nlu(nlu_data, [c.replace("_", " ") for c in list_categories()])
+
+
+def spoken_conversation() -> tuple[SpokenInput, SpokenVoice]:
+    """The microphone and the speaker (raises MicrophoneUnavailable without an input device)."""
+    from bridge.speech.microphone import MicrophoneSource
+
+    print("building the speech recogniser's grammar ...", file=sys.stderr)
+    return SpokenInput(MicrophoneSource(), SpeechRecognizer(teaching_grammar())), SpokenVoice()
