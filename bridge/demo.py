@@ -37,6 +37,7 @@ from dialogue.templates import with_article
 
 log = logging.getLogger(__name__)
 MAX_EXCHANGES = 8
+FINISHED = "I finished learning the "
 SETTLE_TIMEOUT_S = 90.0
 QUIET_S = 0.4
 
@@ -83,13 +84,41 @@ class Line:
     at_s: float
 
 
+@dataclass(frozen=True)
+class Recognised:
+    """One "What is this?": what was shown, the robot's answer (None: "I don't know this object")."""
+
+    scene: str
+    truth: str
+    answer: str | None
+    known: bool  # whether the robot had been taught this object before
+
+    @property
+    def verdict(self) -> str:
+        if self.answer == self.truth:
+            return "right"
+        return "wrong" if self.known or self.answer is not None else "unknown, rightly"
+
+
 @dataclass
 class DemoReport:
     lines: list[Line] = field(default_factory=list)
-    recognitions: list[tuple[str, str | None]] = field(default_factory=list)  # (truth, robot's answer)
+    recognitions: list[Recognised] = field(default_factory=list)
     knowledge: list[dict[str, object]] = field(default_factory=list)
     previews: dict[str, list[bytes]] = field(default_factory=dict)
     duration_s: float = 0.0
+
+    @property
+    def learn_episodes(self) -> list[tuple[str, float]]:
+        """(label, seconds) from the user's "Yes." to the robot's "I finished learning the ..."."""
+        episodes, yes_at = [], None
+        for line in self.lines:
+            if line.speaker == "user":
+                yes_at = line.at_s if line.text == "Yes." else None
+            elif line.speaker == "robot" and yes_at is not None and line.text.startswith(FINISHED):
+                episodes.append((line.text.removeprefix(FINISHED).rstrip("."), line.at_s - yes_at))
+                yes_at = None
+        return episodes
 
 
 class _Voice:
@@ -119,6 +148,8 @@ class _RecordingMemory(ZenohMemory):
 
 
 def run_demo(service: RobotService, similarity: LabelSimilarity | None, plan: Sequence[Step]) -> DemoReport:
+    if similarity is not None:
+        similarity.similarity("mug", "cup")  # loads the embedding model now, not in the first answer
     report = DemoReport()
     started = time.perf_counter()
     world = ScriptedWorld(service, Script(name="demo", turns=()), similarity)
@@ -159,6 +190,7 @@ def _play(
     report.lines.append(Line("show", step.showing.scene, time.perf_counter() - started))
     utterance: str | None = step.opening
     asked = step.opening == "What is this?"
+    known = any(k.label == step.showing.label for k in manager.ports.memory.labels())
     for _ in range(MAX_EXCHANGES):
         if utterance is None:
             return
@@ -166,7 +198,9 @@ def _play(
         manager.on_user_utterance(utterance)
         _settle(manager, report)
         if asked and manager.state in (machine.AWAITING_FEEDBACK, machine.ASKING_NAME):
-            report.recognitions.append((step.showing.label, manager.recognised))
+            report.recognitions.append(
+                Recognised(step.showing.scene, step.showing.label, manager.recognised, known)
+            )
             asked = False
         utterance = _answer(manager, step.showing.label)
 
@@ -175,7 +209,7 @@ def _answer(manager: DialogueManager, truth: str) -> str | None:
     """What a truthful teacher says next, given the state the robot is in."""
     state = manager.state
     if state == machine.AWAITING_FEEDBACK:
-        return "Yes." if manager.recognised == truth else f"No, it's {truth}."
+        return "Yes." if manager.recognised == truth else f"No, it's {with_article(truth)}."
     if state == machine.ASKING_NAME:
         return f"It's {with_article(truth)}."
     if state == machine.CONFIRMING_LABEL:
@@ -205,10 +239,18 @@ def format_transcript(report: DemoReport) -> str:
             out.append(f"[{line.at_s:6.1f} s] -- the teacher shows {line.text}")
         else:
             out.append(f"[{line.at_s:6.1f} s] {line.speaker:>5}: {line.text}")
-    right = sum(truth == said for truth, said in report.recognitions)
     out.append("")
-    out.append(f"recognised {right} of {len(report.recognitions)} objects shown for recognition")
+    for r in report.recognitions:
+        out.append(f"  shown {r.scene:34} ({r.truth}): {r.answer or 'unknown':18} {r.verdict}")
+    known = [r for r in report.recognitions if r.known]
+    right = sum(r.answer == r.truth for r in known)
+    out.append(f"recognised {right} of {len(known)} known objects shown again from other views and sessions")
     out.append("knowledge: " + ", ".join(f"{k['label']} ({k['views']} views)" for k in report.knowledge))
+    episodes = report.learn_episodes
+    if episodes:
+        times = ", ".join(f"{label} {seconds:.1f} s" for label, seconds in episodes)
+        mean = sum(seconds for _, seconds in episodes) / len(episodes)
+        out.append(f'learning, "Yes." to "I finished learning": {times} (mean {mean:.1f} s)')
     out.append(f"demo took {report.duration_s:.1f} s")
     return "\n".join(out)
 

@@ -56,6 +56,7 @@ SCENE_TIMEOUT_S = 20.0
 SCENE_FRAMES = 2  # processed frames of the bare table before the user speaks
 CLEAR_FRAMES = 40  # at most, until vision has dropped the tracks of an object taken away
 APPEAR_FRAMES = 15  # at most, until vision tracks an object brought in
+SETTLED_FRAMES = 5  # a track this young may still be the hand (vision's TrackerConfig.confirm_frames)
 
 
 @dataclass(frozen=True)
@@ -205,12 +206,26 @@ class TableWatch:
         self._subscriber.undeclare()
 
 
-def visible_objects(message: dict[str, Any]) -> dict[str, Any]:
-    """A ``vision/objects`` message with only the tracked objects seen in this frame.
+class SceneFilter:
+    """What the dialogue counts as objects on the table, from ``vision/objects`` messages.
 
-    Vision also reports untracked candidates (track_id null) and lost tracks (0 points) while it
-    waits to drop them; to the dialogue neither is an object on the table."""
-    return {**message, "objects": [o for o in message.get("objects", []) if _visible(o)]}
+    Vision also reports untracked candidates (track_id null), lost tracks (0 points) while it waits
+    to drop them, and young tracks that may be the hand (the tracker drops those within
+    ``SETTLED_FRAMES``); none of them is an object the user means. A young track counts only when
+    nothing settled is in view (an object just brought in). Among several objects, vision's
+    ``focus`` is the moved one *or else the largest*, and the message does not say which, so it
+    cannot tell the dialogue which object the user means: it is dropped, and several objects stay
+    ambiguous until only one is left."""
+
+    def __init__(self) -> None:
+        self._ages: dict[int, int] = {}
+
+    def __call__(self, message: dict[str, Any]) -> dict[str, Any]:
+        visible = [o for o in message.get("objects", []) if _visible(o)]
+        self._ages = {o["track_id"]: self._ages.get(o["track_id"], 0) + 1 for o in visible}
+        settled = [o for o in visible if self._ages[o["track_id"]] >= SETTLED_FRAMES]
+        objects = settled or visible
+        return {**message, "objects": objects, "focus": message.get("focus") if len(objects) == 1 else None}
 
 
 def _visible(obj: dict[str, Any]) -> bool:
@@ -259,10 +274,11 @@ class ScriptedWorld:
         self.perception.on_collected = manager.on_views_collected
         self.perception.on_scene = manager.on_scene
         client = self.service.client
+        scene_filter = SceneFilter()
         self._subscribers = [
             client.declare_subscriber(
                 protocol.key(ROBOT, protocol.VISION_OBJECTS),
-                lambda s: self.perception.update_scene(visible_objects(json.loads(s.payload.to_bytes()))),
+                lambda s: self.perception.update_scene(scene_filter(json.loads(s.payload.to_bytes()))),
             ),
             client.declare_subscriber(
                 protocol.key(ROBOT, protocol.VISION_PROGRESS),

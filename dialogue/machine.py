@@ -327,8 +327,9 @@ class DialogueManager:
 
     @property
     def busy(self) -> bool:
-        """True while a view collection is in flight (its completion will come back as an event)."""
-        return self._request is not None
+        """True while a view collection is in flight (its completion will come back as an event) or an
+        event is being handled (e.g. the views just came and the memory is recognising them)."""
+        return self._request is not None or self._draining
 
     @property
     def awaiting_object(self) -> bool:
@@ -709,6 +710,10 @@ class DialogueManager:
         self._say("show_me", label=self.label)
         self._kept_views, self._kept_count = [], 0
         self._deadline = self.clock() + self.config.views_timeout_s
+        scene = self._look()
+        if scene.objects and scene.focus is None:  # several objects: which one, before any view
+            self._submit(lambda: self._fire_event(VIEWS_AMBIGUOUS))  # handled right after this event
+            return
         self._collect(CollectPurpose.LEARN, self.config.learn_views, self.config.views_timeout_s)
 
     def look_again(self, event: EventData) -> None:

@@ -265,6 +265,18 @@ def _extents(view: FeatureInput) -> npt.NDArray[np.float32]:
     return view.extents if view.extents is not None else np.zeros(3, np.float32)
 
 
+def base_reference_views(store: ViewStore, sessions: Sequence[int] = (1, 2, 3, 4)) -> list[FeatureInput]:
+    """The first instance of every base category in every session: what standardisers are fitted on
+    (never the evaluated categories)."""
+    from vision.synthetic.catalog import load_catalog
+
+    catalog = load_catalog()
+    base = catalog.ids(base=True)
+    if not base:
+        raise BackboneError(f"no base categories in {catalog.root / 'base'} to fit a standardiser on")
+    return store.collect(base, lambda c: [catalog.category(c).instances[0].id], sessions).views
+
+
 # ------------------------------------------------------------------ training
 
 
@@ -492,6 +504,7 @@ def save_backbone(
         blob["feature_mean"] = torch.from_numpy(stats.mean)
         blob["feature_std"] = torch.from_numpy(stats.std)
         torch.save(blob, tmp)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; the shipped file is read by everyone
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

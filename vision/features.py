@@ -42,6 +42,8 @@ logger = logging.getLogger(__name__)
 
 Pooling = Literal["avg", "max"]
 SHIPPED_WEIGHTS = Path(__file__).parent / "weights" / "apprentice_resnet10.pt"
+DEFAULT_FEATURES = "shipped"
+"""What ``default`` means: chosen by measurement on the evaluation protocols (docs/FEATURES.md)."""
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 ARCHITECTURES = ("resnet10", "resnet18", "resnet34", "resnet50")
@@ -128,6 +130,22 @@ class Standardizer:
 
     def digest(self) -> str:
         return hashlib.sha256(self.mean.tobytes() + self.std.tobytes()).hexdigest()
+
+    def save(self, path: Path, identity: str) -> None:
+        """Plain ``.npz`` (no pickle) with the identity of the features it standardises."""
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, mean=self.mean, std=self.std, identity=np.array(identity))
+
+    @classmethod
+    def load(cls, path: Path, identity: str) -> Standardizer:
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                stored, mean, std = str(data["identity"]), data["mean"], data["std"]
+        except (OSError, ValueError, KeyError) as exc:
+            raise FeatureError(f"{path} is not a standardiser file: {exc}") from exc
+        if stored != identity:
+            raise FeatureError(f"{path} standardises {stored}, not {identity}")
+        return cls(mean.astype(np.float32), std.astype(np.float32))
 
 
 class FeatureExtractor(ABC):
@@ -457,13 +475,23 @@ def collinearity(features: npt.ArrayLike, max_rows: int = 2000) -> dict[str, flo
 def make_extractor(spec: str = "default", **overrides: Any) -> FeatureExtractor:
     """An extractor by short name, as the CLI's ``--features NAME`` spells it.
 
-    ``default`` (= ``shipped``), ``shipped``, ``random`` (resnet18 at 224 px unless overridden),
-    ``imagenet`` (resnet50 as in the paper),
-    ``handmade``, or a path to a weights file. Keyword overrides go to :class:`ResNetConfig`.
+    ``default`` (= ``DEFAULT_FEATURES``, the shipped backbone: best on every protocol, docs/FEATURES.md),
+    ``shipped``, ``random`` (resnet18 at 224 px unless overridden), ``imagenet`` (resnet50 as in the
+    paper), ``handmade``, or a path to a weights file. Keyword overrides go to :class:`ResNetConfig`.
+    Weights without a standardiser of their own get the one shipped for them in
+    vision/weights/standardizers/, when there is one.
     """
+    extractor = _make(DEFAULT_FEATURES if spec == "default" else spec, overrides)
+    path = standardizer_path(extractor)
+    if extractor.standardizer is None and path.is_file():
+        extractor.standardizer = Standardizer.load(path, extractor.identity)
+    return extractor
+
+
+def _make(spec: str, overrides: dict[str, Any]) -> FeatureExtractor:
     if spec == "handmade":
         return HandmadeExtractor()
-    if spec in ("default", "shipped"):
+    if spec == "shipped":
         return ResNetExtractor(ResNetConfig(**{"weights": "shipped", **overrides}))
     if spec == "random":
         defaults = {"architecture": "resnet18", "weights": "random", "input_size": 224}
@@ -477,6 +505,11 @@ def make_extractor(spec: str = "default", **overrides: Any) -> FeatureExtractor:
     raise FeatureError(
         f"unknown features {spec!r}: use default, shipped, random, imagenet, handmade or a path"
     )
+
+
+def standardizer_path(extractor: FeatureExtractor) -> Path:
+    """Where a shipped standardiser for weights that carry none lives (vision/weights/standardizers/)."""
+    return SHIPPED_WEIGHTS.parent / "standardizers" / f"{extractor.identity.replace('@', '-')}.npz"
 
 
 def _describe(obj: object) -> str:

@@ -22,6 +22,14 @@ def register(verbs: argparse._SubParsersAction) -> None:
     train.add_argument("--views-dir", type=Path, default=None, help="rendered-view store (default cache)")
     train.add_argument("--json", action="store_true", help="print one JSON object")
     train.set_defaults(func=_train)
+    std = actions.add_parser(
+        "standardize", help="fit and ship a feature standardiser for weights that carry none (e.g. random)"
+    )
+    std.add_argument("--features", default="random", help="random (default), imagenet or a weights file")
+    std.add_argument("--architecture", default=None, help="resnet10/18/34/50")
+    std.add_argument("--pooling", choices=("avg", "max"), default="max")
+    std.add_argument("--views-dir", type=Path, default=None, help="rendered-view store (default cache)")
+    std.set_defaults(func=_standardize)
     info = actions.add_parser("info", help="architecture, source, sha256 and training notes of weights")
     info.add_argument("--features", default="default", help="default, shipped, random, imagenet or a file")
     info.add_argument("--json", action="store_true", help="print one JSON object")
@@ -79,4 +87,27 @@ def _info(args: argparse.Namespace) -> int:
         print_json(result)
     else:
         print_table("backbone", result)
+    return 0
+
+
+def _standardize(args: argparse.Namespace) -> int:
+    from bridge.console import print_json
+    from vision.backbone import BackboneError, ViewStore, base_reference_views
+    from vision.feature_cache import FeatureCache
+    from vision.features import FeatureError, Standardizer, make_extractor, standardizer_path
+
+    overrides = {
+        "pooling": args.pooling,
+        **({"architecture": args.architecture} if args.architecture else {}),
+    }
+    try:
+        extractor = make_extractor(args.features, **overrides)
+        extractor.standardizer = None
+        raw = FeatureCache().extract_raw(extractor, base_reference_views(ViewStore(args.views_dir)))
+    except (FeatureError, BackboneError) as exc:
+        print(f"apprentice backbone standardize: {exc}", file=sys.stderr)
+        return 2
+    path = standardizer_path(extractor)
+    Standardizer.fit(raw).save(path, extractor.identity)
+    print_json({"standardizer": str(path), "identity": extractor.identity, "views": len(raw)})
     return 0

@@ -40,7 +40,20 @@ def _run(args: argparse.Namespace) -> int:
     write_summary(report, summary)
     if args.json:
         lines = [{"speaker": x.speaker, "text": x.text, "at_s": round(x.at_s, 2)} for x in report.lines]
-        print(json.dumps({"lines": lines, "knowledge": report.knowledge, "summary": str(summary)}, indent=2))
+        recognitions = [
+            {"scene": r.scene, "truth": r.truth, "answer": r.answer, "verdict": r.verdict}
+            for r in report.recognitions
+        ]
+        episodes = [{"label": label, "seconds": round(t, 2)} for label, t in report.learn_episodes]
+        result = {
+            "lines": lines,
+            "recognitions": recognitions,
+            "learn_episodes": episodes,
+            "knowledge": report.knowledge,
+            "duration_s": round(report.duration_s, 2),
+            "summary": str(summary),
+        }
+        print(json.dumps(result, indent=2))
     else:
         print(format_transcript(report))
         print(f"summary of what was learned: {summary}")

@@ -34,7 +34,12 @@ def register(verbs: argparse._SubParsersAction) -> None:
         add_corpus_arguments(sub)
         sub.add_argument("--runs", type=int, default=10, help="runs (random orders / splits), default 10")
         sub.add_argument("--seed", type=int, default=0, help="seed of the runs")
-        sub.add_argument("--out", type=Path, default=Path("eval-results"), help="folder for JSON and PNG")
+        sub.add_argument(
+            "--out",
+            type=Path,
+            default=Path(".state/eval"),
+            help="folder for JSON and PNG (default .state/eval)",
+        )
         sub.add_argument("--no-plots", action="store_true", help="write the JSON only")
         sub.add_argument("--json", action="store_true", help="print one JSON object")
         sub.set_defaults(func=_handle)
@@ -103,7 +108,7 @@ def _handle(args: argparse.Namespace) -> int:
 def load_corpus(args: argparse.Namespace) -> dict[str, Any]:
     """Render (or read) the views, extract features through the cache, wrap them for gwr.evaluation."""
     from gwr.evaluation import FeatureSet
-    from vision.backbone import RenderConfig, ViewStore
+    from vision.backbone import RenderConfig, ViewStore, base_reference_views
     from vision.feature_cache import FeatureCache
     from vision.features import Standardizer, collinearity, make_extractor
     from vision.synthetic.catalog import load_catalog
@@ -137,7 +142,7 @@ def load_corpus(args: argparse.Namespace) -> dict[str, Any]:
     if args.standardize == "none":
         extractor.standardizer = None
     elif extractor.standardizer is None:
-        reference = views.views if args.standardize == "self" else _base_views(store, catalog, sessions)
+        reference = views.views if args.standardize == "self" else base_reference_views(store, sessions)
         extractor.standardizer = Standardizer.fit(cache.extract_raw(extractor, reference))
     features = cache(extractor, views.views)
     data = FeatureSet.build(features, views.labels, views.instances, views.sessions)
@@ -158,14 +163,6 @@ def load_corpus(args: argparse.Namespace) -> dict[str, Any]:
         },
         "seconds": round(time.monotonic() - start, 2),
     }
-
-
-def _base_views(store: Any, catalog: Any, sessions: list[int]) -> list[Any]:
-    """Views the standardiser is fitted on: the base categories, disjoint from the evaluated ones."""
-    base = catalog.ids(base=True)
-    if not base:
-        raise ValueError("no base categories to standardise on: use --standardize self or none")
-    return list(store.collect(base, lambda c: [catalog.category(c).instances[0].id], sessions).views)
 
 
 def run_protocol(protocol: str, data: Any, runs: int, seed: int) -> dict[str, Any]:

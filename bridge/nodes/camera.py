@@ -30,10 +30,12 @@ from bridge.node import Node, Payload
 from bridge.protocol import ProtocolError
 from vision.frame import RGBDFrame, encode_frame
 from vision.sources import SourceError, open_source
+from vision.sources.base import Source
 
 log = logging.getLogger(__name__)
-LOOP_LIMIT = 300  # frames kept to loop a finite source; longer sources play once
-CACHED_SCENES = 12  # finite sources kept in memory (a 30-frame showing is ~45 MB)
+LOOP_LIMIT = 300  # frames a looped source may have (a synthetic showing has 30)
+CACHED_SCENES = 16  # showings kept in memory (a 30-frame 640x480 showing is ~65 MB)
+FINITE_KINDS = ("synthetic:", "pcd:", "images:")  # short sources, looped; the others play once
 EMPTY_SCENE = "synthetic:empty"
 MAX_SHOWN_FRAMES = 100_000
 
@@ -57,7 +59,7 @@ class CameraNode(Node):
         self.period = 1.0 / rate_hz
         self.paced, self.pace_timeout_s = paced, pace_timeout_s
         self._scene = scene
-        self._cache: OrderedDict[str, list[RGBDFrame]] = OrderedDict()
+        self._cache: OrderedDict[str, Showing] = OrderedDict()
         self._frames: Iterator[RGBDFrame] = self._open(scene)
         self._switch = threading.Lock()
         self._processed = threading.Condition()
@@ -72,26 +74,15 @@ class CameraNode(Node):
         self._spawn("camera:publish", self._publish_loop)
 
     def _open(self, scene: str) -> Iterator[RGBDFrame]:
-        cached = self._cache.get(scene)
-        if cached is not None:
-            self._cache.move_to_end(scene)
-            return itertools.cycle(cached)
-        return self._looping(scene, open_source(scene))
-
-    def _looping(self, scene: str, source: Any) -> Iterator[RGBDFrame]:
-        """Yield the source's frames; if it ends within LOOP_LIMIT frames, keep them and loop forever."""
-        kept: list[RGBDFrame] = []
-        with source:
-            for frame in source.frames():
-                if len(kept) <= LOOP_LIMIT:
-                    kept.append(frame)
-                yield frame
-        if not kept or len(kept) > LOOP_LIMIT:
-            return
-        self._cache[scene] = kept  # showing it again costs no rendering
-        while len(self._cache) > CACHED_SCENES:
-            self._cache.popitem(last=False)
-        yield from itertools.cycle(kept)
+        if not scene.startswith(FINITE_KINDS):
+            return _play_once(open_source(scene))
+        showing = self._cache.get(scene)
+        if showing is None:
+            showing = self._cache[scene] = Showing(open_source(scene))
+            while len(self._cache) > CACHED_SCENES:
+                self._cache.popitem(last=False)
+        self._cache.move_to_end(scene)
+        return showing.play()
 
     def _on_scene(self, payload: Payload) -> dict[str, Any]:
         request = protocol.loads_object(protocol.CAMERA_SCENE, payload)
@@ -154,3 +145,43 @@ class CameraNode(Node):
             next_time += self.period
             self.stopping.wait(max(0.0, next_time - time.monotonic()))
             next_time = max(next_time, time.monotonic() - self.period)
+
+
+class Showing:
+    """A short source's frames, rendered (or read) once and looped: a showing switched away from
+    part-way is rendered on from where it stopped when shown again, so no frame is rendered twice."""
+
+    def __init__(self, source: Source) -> None:
+        self._source = source
+        self._frames = source.frames()
+        self._kept: list[RGBDFrame] = []
+        self._ended = False
+        self._lock = threading.Lock()  # the scene handler and the publishing thread both read frames
+
+    def _frame(self, i: int) -> RGBDFrame | None:
+        with self._lock:
+            while len(self._kept) <= i and not self._ended:
+                frame = next(self._frames, None)
+                if frame is None or len(self._kept) >= LOOP_LIMIT:
+                    self._ended = True
+                    self._source.close()
+                else:  # without the ground-truth metadata, which never goes on the wire
+                    self._kept.append(
+                        RGBDFrame(frame.color, frame.depth, frame.intrinsics, frame.stamp, frame.frame_id)
+                    )
+            return self._kept[i] if i < len(self._kept) else None
+
+    def play(self) -> Iterator[RGBDFrame]:
+        """The frames from the first, looping; a source without frames ends at once."""
+        i = 0
+        while (frame := self._frame(i)) is not None or i > 0:
+            if frame is None:
+                i = 0
+                continue
+            yield frame
+            i += 1
+
+
+def _play_once(source: Source) -> Iterator[RGBDFrame]:
+    with source:
+        yield from source.frames()

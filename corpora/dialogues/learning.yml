@@ -57,14 +57,14 @@ dialogues:
   - name: the object is shown late, within the time-out
     camera: synthetic:empty
     turns:
-      - user: This is a tea kettle.
-        robot: Did you say tea kettle?
+      - user: This is a laundry detergent.
+        robot: Did you say laundry detergent?
       - user: "Yes."
-        robot: Ok, could you show me the tea kettle?
+        robot: Ok, could you show me the laundry detergent?
       - wait: 5
-      - show: synthetic:tea_kettle
-        robot: I finished learning the tea kettle.
-    expect: {knowledge: [tea kettle]}
+      - show: synthetic:laundry_detergent
+        robot: I finished learning the laundry detergent.
+    expect: {knowledge: [laundry detergent]}
 
   - name: learning is cancelled
     camera: synthetic:empty

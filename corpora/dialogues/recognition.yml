@@ -39,6 +39,7 @@ dialogues:
     expect: {knowledge: [bowl]}
 
   - name: a recognition from another instance and session may be a question
+    settings: {open_set: false}   # the real learner may call a new instance unknown; this is about feedback
     knowledge: [{label: mug, from: synthetic:mug/1@1}]
     camera: synthetic:mug/2@3
     turns:
@@ -49,6 +50,7 @@ dialogues:
     expect: {knowledge: [mug]}
 
   - name: a rejected recognition without a name asks what it is
+    settings: {open_set: false}   # the real learner may call a new instance unknown; this is about feedback
     knowledge: [apple]
     camera: synthetic:apple/2@2
     turns:

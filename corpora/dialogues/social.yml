@@ -12,7 +12,7 @@ dialogues:
 
   - name: out-of-scope input is rephrased, then help is offered
     turns:
-      - user: Can you make me a sandwich?
+      - user: What is the capital of France?
         robot: Sorry, I didn't understand that. Could you say it another way?
       - user: Tell me about the weather.
         robot: Sorry, I didn't understand that. Could you say it another way?

@@ -421,6 +421,17 @@ def test_a_lost_object_is_awaited_for_the_reappear_time_out() -> None:
     assert rig.advance(20) == ["I could only see the mug for a while, so I learned it from 12 views."]
 
 
+def test_learning_with_several_objects_asks_which_before_any_view() -> None:
+    rig = Rig()
+    rig.perception.scene_now = SEVERAL
+    rig.user("request_learn", "mug")
+    assert rig.user("confirm") == [
+        "Ok, could you show me the mug?",
+        "I can see several objects. Please pick up the one you mean and move it a little.",
+    ]
+    assert rig.state == "choosing_object" and rig.perception.requests == []
+
+
 def test_nothing_shown_times_out() -> None:
     rig = learning_rig()
     assert rig.advance(33) == ["I couldn't see the mug long enough, so I stopped learning it."]

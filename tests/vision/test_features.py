@@ -250,3 +250,20 @@ def test_collinearity_measures_how_much_features_point_one_way() -> None:
     a, b = collinearity(same), collinearity(spread)
     assert a["mean_cosine"] > 0.99 and a["effective_dim"] < 1.01
     assert abs(b["mean_cosine"]) < 0.1 and b["effective_dim"] > 8
+
+
+def test_shipped_standardizer_is_attached_and_checked(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import vision.features as features
+
+    monkeypatch.setattr(features, "SHIPPED_WEIGHTS", tmp_path / "weights" / "none.pt")
+    plain = make_extractor("random", **{k: v for k, v in SMALL.items() if k != "weights"})
+    assert plain.standardizer is None
+    stats = Standardizer.fit(plain.extract_raw(views(4)))
+    stats.save(features.standardizer_path(plain), plain.identity)
+    again = make_extractor("random", **{k: v for k, v in SMALL.items() if k != "weights"})
+    assert again.standardizer is not None and again.standardizer.digest() == stats.digest()
+    np.testing.assert_allclose(again(views(4)).mean(axis=0), 0.0, atol=1e-3)
+    with pytest.raises(FeatureError, match="standardises"):
+        Standardizer.load(features.standardizer_path(plain), "someone-else@0")
