@@ -38,6 +38,7 @@ from dialogue.ports import (
 )
 
 log = logging.getLogger(__name__)
+SETTLED_FRAMES = 5  # a track this young may still be the hand (vision's TrackerConfig.confirm_frames)
 
 
 @dataclass(frozen=True)
@@ -129,21 +130,18 @@ class ZenohPerception(Client):
         self.previews = False  # ask vision for a strip of the crops with each collection
         self._scene = Scene()
         self._stamp = 0.0  # of the newest vision/objects message
+        self._ages: dict[int, int] = {}  # frames each visible track has been seen
         self._lock = threading.Condition()
         self.on_progress: Callable[[ViewsProgress], None] = lambda _: None
         self.on_collected: Callable[[CollectResult], None] = lambda _: None
         self.on_scene: Callable[[Scene], None] = lambda _: None
 
     def update_scene(self, message: dict[str, Any]) -> None:
-        """Called for every ``vision/objects`` message."""
-        objects = [o for o in message.get("objects", []) if _is_candidate(o)]
-        focus = message.get("focus")
-        scene = Scene(
-            tuple(
-                SceneObject(str(o["track_id"]), moving=len(objects) > 1 and o["track_id"] == focus)
-                for o in objects
-            )
-        )
+        """Called for every ``vision/objects`` message; see ``_on_table`` for what counts as an object."""
+        objects = self._on_table(message.get("objects", []))
+        # Among several objects vision's ``focus`` is the moved one *or else the largest*, and the
+        # message does not say which: so only a lone object is the focus, several stay ambiguous.
+        scene = Scene(tuple(SceneObject(str(o["track_id"])) for o in objects))
         with self._lock:
             changed = scene != self._scene
             self._scene = scene
@@ -151,6 +149,16 @@ class ZenohPerception(Client):
             self._lock.notify_all()
         if changed:
             self.on_scene(scene)
+
+    def _on_table(self, reported: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        """The objects the user can mean. Vision also reports untracked candidates (a hand alone, a
+        speck), lost tracks while it waits to drop them, and young tracks that may still be the hand
+        (the tracker drops those within SETTLED_FRAMES): a young track counts only when nothing
+        settled is in view (an object just brought in)."""
+        visible = [o for o in reported if _is_candidate(o)]
+        self._ages = {o["track_id"]: self._ages.get(o["track_id"], 0) + 1 for o in visible}
+        settled = [o for o in visible if self._ages[o["track_id"]] >= SETTLED_FRAMES]
+        return settled or visible
 
     def scene(self) -> Scene:
         with self._lock:
@@ -210,7 +218,7 @@ class ZenohPerception(Client):
 
 def _is_candidate(obj: dict[str, Any]) -> bool:
     """A tracked object in view: not an untracked blob (a hand alone, a speck), not a lost track."""
-    return obj.get("track_id") is not None and obj.get("points", 0) > 0 and obj.get("status") != "lost"
+    return obj.get("track_id") is not None and int(obj.get("points") or 0) > 0 and obj.get("status") != "lost"
 
 
 class ZenohSpeech:

@@ -56,7 +56,6 @@ SCENE_TIMEOUT_S = 20.0
 SCENE_FRAMES = 2  # processed frames of the bare table before the user speaks
 CLEAR_FRAMES = 40  # at most, until vision has dropped the tracks of an object taken away
 APPEAR_FRAMES = 15  # at most, until vision tracks an object brought in
-SETTLED_FRAMES = 5  # a track this young may still be the hand (vision's TrackerConfig.confirm_frames)
 
 
 @dataclass(frozen=True)
@@ -136,7 +135,7 @@ class RobotService:
     def _switch(self, scene: str, frames: int | None) -> None:
         request: dict[str, Any] = {"scene": scene} if frames is None else {"scene": scene, "frames": frames}
         Client(self.client, ROBOT, "camera").ask(protocol.CAMERA_SCENE, request, timeout=120.0)
-        self._scene = scene if frames is None else EMPTY_SCENE  # a limited showing ends on the table
+        self._scene = scene  # a limited showing may still be on: the next show clears the table too
 
     def teach(self, label: str, scene: str) -> int:
         """Teach ``label`` from one showing of ``scene`` through camera → vision → memory.
@@ -206,28 +205,6 @@ class TableWatch:
         self._subscriber.undeclare()
 
 
-class SceneFilter:
-    """What the dialogue counts as objects on the table, from ``vision/objects`` messages.
-
-    Vision also reports untracked candidates (track_id null), lost tracks (0 points) while it waits
-    to drop them, and young tracks that may be the hand (the tracker drops those within
-    ``SETTLED_FRAMES``); none of them is an object the user means. A young track counts only when
-    nothing settled is in view (an object just brought in). Among several objects, vision's
-    ``focus`` is the moved one *or else the largest*, and the message does not say which, so it
-    cannot tell the dialogue which object the user means: it is dropped, and several objects stay
-    ambiguous until only one is left."""
-
-    def __init__(self) -> None:
-        self._ages: dict[int, int] = {}
-
-    def __call__(self, message: dict[str, Any]) -> dict[str, Any]:
-        visible = [o for o in message.get("objects", []) if _visible(o)]
-        self._ages = {o["track_id"]: self._ages.get(o["track_id"], 0) + 1 for o in visible}
-        settled = [o for o in visible if self._ages[o["track_id"]] >= SETTLED_FRAMES]
-        objects = settled or visible
-        return {**message, "objects": objects, "focus": message.get("focus") if len(objects) == 1 else None}
-
-
 def _visible(obj: dict[str, Any]) -> bool:
     return obj.get("track_id") is not None and int(obj.get("points") or 0) > 0
 
@@ -274,11 +251,10 @@ class ScriptedWorld:
         self.perception.on_collected = manager.on_views_collected
         self.perception.on_scene = manager.on_scene
         client = self.service.client
-        scene_filter = SceneFilter()
         self._subscribers = [
             client.declare_subscriber(
                 protocol.key(ROBOT, protocol.VISION_OBJECTS),
-                lambda s: self.perception.update_scene(scene_filter(json.loads(s.payload.to_bytes()))),
+                lambda s: self.perception.update_scene(json.loads(s.payload.to_bytes())),
             ),
             client.declare_subscriber(
                 protocol.key(ROBOT, protocol.VISION_PROGRESS),

@@ -20,6 +20,7 @@ from PIL import Image
 
 from bridge import protocol
 from bridge.commands.test_dialogues import script_files
+from bridge.demo import DemoReport, Line, Recognised
 from bridge.node import RemoteError, request, wait_alive
 from bridge.nodes.camera import CameraNode, Showing
 from bridge.paths import CORPORA
@@ -132,3 +133,30 @@ def test_camera_shows_a_scene_for_n_frames_then_the_next(tmp_path: Path) -> None
     start = seen.index(200)
     assert seen[start : start + 3] == [200, 201, 200]
     assert set(seen[start + 3 :]) == {10}  # then what "then" names (by default the bare table)
+
+
+# --- the demo's report ------------------------------------------------------------------------------
+
+
+def test_demo_measures_each_learning_episode_from_yes_to_finished() -> None:
+    report = DemoReport(
+        lines=[
+            Line("user", "This is a mug.", 0.0),
+            Line("robot", "Did you say mug?", 0.1),
+            Line("user", "Yes.", 1.0),
+            Line("robot", "Ok, could you show me the mug?", 1.1),
+            Line("robot", "I finished learning the mug.", 4.5),
+            Line("user", "Yes.", 6.0),  # a confirmed recognition: no learning follows
+            Line("robot", "Great!", 6.1),
+        ]
+    )
+    assert report.learn_episodes == [("mug", 3.5)]
+
+
+@pytest.mark.parametrize(
+    ("answer", "known", "verdict"),
+    [("mug", True, "right"), ("cup", True, "wrong"), (None, True, "wrong"), (None, False, "unknown, rightly"),
+     ("cup", False, "wrong")],
+)  # fmt: skip
+def test_demo_judges_recognitions_honestly(answer: str | None, known: bool, verdict: str) -> None:
+    assert Recognised("synthetic:mug/2@3", "mug", answer, known).verdict == verdict
