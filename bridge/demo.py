@@ -9,6 +9,7 @@ vision, NLU, memory) over Zenoh, exactly as ``test-dialogues`` does.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import logging
 import time
@@ -18,20 +19,17 @@ from pathlib import Path
 
 from PIL import Image, ImageDraw
 
-from bridge import protocol
 from bridge.ports import (
     CollectedViews,
     Timeouts,
     ZenohMemory,
     ZenohPerception,
     ZenohSpeech,
-    ZenohStateListener,
-    ZenohUnderstanding,
 )
 from bridge.world import ROBOT, RobotService, ScriptedWorld
 from dialogue import machine
 from dialogue.machine import DialogueManager
-from dialogue.ports import LabelSimilarity, Ports
+from dialogue.ports import LabelSimilarity
 from dialogue.script import CameraSource, Script
 from dialogue.templates import with_article
 
@@ -153,16 +151,13 @@ def run_demo(service: RobotService, similarity: LabelSimilarity | None, plan: Se
     report = DemoReport()
     started = time.perf_counter()
     world = ScriptedWorld(service, Script(name="demo", turns=()), similarity)
-    client, timeouts = service.client, Timeouts()
     perception = world.perception
     perception.previews = True
-    ports = Ports(
-        understanding=ZenohUnderstanding(client, ROBOT, timeouts),
-        perception=perception,
-        memory=_RecordingMemory(client, report),
-        speech=_Voice(world.ports().speech, report, started),  # type: ignore[arg-type]
-        listener=ZenohStateListener(client.declare_publisher(protocol.key(ROBOT, protocol.DIALOGUE_STATE))),
-        similarity=similarity,
+    base = world.ports()  # the scripted world's Zenoh ports, with a memory and a voice that also report
+    ports = dataclasses.replace(
+        base,
+        memory=_RecordingMemory(service.client, report),
+        speech=_Voice(base.speech, report, started),  # type: ignore[arg-type]
     )
     manager = DialogueManager(ports)
     world.attach(manager)

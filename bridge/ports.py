@@ -155,7 +155,7 @@ class ZenohPerception(Client):
         speck), lost tracks while it waits to drop them, and young tracks that may still be the hand
         (the tracker drops those within SETTLED_FRAMES): a young track counts only when nothing
         settled is in view (an object just brought in)."""
-        visible = [o for o in reported if _is_candidate(o)]
+        visible = [o for o in reported if is_candidate(o)]
         self._ages = {o["track_id"]: self._ages.get(o["track_id"], 0) + 1 for o in visible}
         settled = [o for o in visible if self._ages[o["track_id"]] >= SETTLED_FRAMES]
         return settled or visible
@@ -216,7 +216,7 @@ class ZenohPerception(Client):
         )
 
 
-def _is_candidate(obj: dict[str, Any]) -> bool:
+def is_candidate(obj: dict[str, Any]) -> bool:
     """A tracked object in view: not an untracked blob (a hand alone, a speck), not a lost track."""
     return obj.get("track_id") is not None and int(obj.get("points") or 0) > 0 and obj.get("status") != "lost"
 

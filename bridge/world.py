@@ -40,6 +40,7 @@ from bridge.ports import (
     ZenohSpeech,
     ZenohStateListener,
     ZenohUnderstanding,
+    is_candidate,
 )
 from bridge.service import ServiceConfig, factories
 from dialogue.checker import ScriptWorld
@@ -130,7 +131,7 @@ class RobotService:
         if scene == EMPTY_SCENE:
             self.table.wait(lambda objects: True, SCENE_FRAMES)
         else:
-            self.table.wait(lambda objects: any(_visible(o) for o in objects), APPEAR_FRAMES)
+            self.table.wait(lambda objects: any(is_candidate(o) for o in objects), APPEAR_FRAMES)
 
     def _switch(self, scene: str, frames: int | None) -> None:
         request: dict[str, Any] = {"scene": scene} if frames is None else {"scene": scene, "frames": frames}
@@ -203,10 +204,6 @@ class TableWatch:
 
     def close(self) -> None:
         self._subscriber.undeclare()
-
-
-def _visible(obj: dict[str, Any]) -> bool:
-    return obj.get("track_id") is not None and int(obj.get("points") or 0) > 0
 
 
 class ScriptedWorld:

@@ -10,8 +10,10 @@ rate frames reach the handler, control messages lost (must be 0), and the cost o
 Payload variants: ``bytes`` (the camera hands Zenoh a bytes object), ``bytearray`` (a reusable
 buffer), ``shm`` (the frame is written into a Zenoh shared-memory buffer, so the subscriber on
 the same machine maps it instead of receiving it over TCP), ``express`` (bytes, with Zenoh's
-``express`` flag: sent at once instead of waiting to be batched). ``learn_episode_s`` is null until the
-learning pipeline exists (see the note in the output).
+``express`` flag: sent at once instead of waiting to be batched). ``learn_episode_s`` is the time
+from the user's "Yes." to "I finished learning ..." for 30 views with the real nodes (a live camera
+at 15 Hz on the synthetic scene, vision, the shipped backbone, memory, builtin NLU), over
+``--episodes`` showings; ``--episodes 0`` skips it.
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rate", type=float, default=30.0, help="target frame rate of the paced runs (Hz)")
     parser.add_argument("--variants", default=",".join(VARIANTS), help=f"comma-separated, of {VARIANTS}")
     parser.add_argument("--no-max-rate", action="store_true", help="skip the as-fast-as-possible run")
+    parser.add_argument("--episodes", type=int, default=3, help="learning episodes timed for learn_episode_s")
     parser.add_argument("--publish", help=argparse.SUPPRESS)  # internal: run as the publisher subprocess
     parser.add_argument("--variant", default="bytes", help=argparse.SUPPRESS)
     parser.add_argument("--shm-transport", action="store_true", help=argparse.SUPPRESS)
@@ -69,12 +72,36 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "frame_latency_ms_p95": main["latency_ms_p95"],
         "frame_rate_hz": main["delivered_hz"],
         "control_lost": sum(r["control_lost"] for r in runs.values()),
-        "learn_episode_s": None,
-        "learn_episode_note": "filled in once the learning pipeline is wired (issue 8)",
+        **learn_episodes(args.episodes),
         "frame_bytes": main["frame_bytes"],
         "copy_costs_ms": copy_costs(),
         "runs": runs,
     }
+
+
+def learn_episodes(count: int) -> dict[str, Any]:
+    """Median and each time from "Yes." to "I finished learning ..." over ``count`` taught objects."""
+    if count <= 0:
+        return {"learn_episode_s": None}
+    import tempfile
+    from pathlib import Path
+
+    from bridge.demo import Showing, Step, run_demo
+    from bridge.service import ServiceConfig
+    from bridge.world import RobotService
+    from nlu import NLUConfig
+
+    categories = ["mug", "banana", "shampoo", "bowl", "apple", "sponge"][:count]
+    plan = [Step(Showing(c), f"This is a {c.replace('_', ' ')}.") for c in categories]
+    with tempfile.TemporaryDirectory() as tmp:
+        config = ServiceConfig(memory=Path(tmp) / "memory.sqlite", nlu=NLUConfig(backend="builtin"))
+        service = RobotService(config, paced=False)  # a live camera at 15 Hz, as on the robot
+        try:
+            episodes = run_demo(service, None, plan).learn_episodes
+        finally:
+            service.close()
+    times = [round(seconds, 2) for _, seconds in episodes]
+    return {"learn_episode_s": statistics.median(times) if times else None, "learn_episodes_s": times}
 
 
 # --- the receiving side (this process) -----------------------------------------------------------
