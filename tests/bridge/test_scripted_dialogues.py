@@ -34,7 +34,16 @@ from vision.features import SHIPPED_WEIGHTS
 from vision.frame import CameraIntrinsics, RGBDFrame
 from vision.sources.base import Source
 
+REPO = CORPORA.parent
 SCRIPTS = [s for path in script_files([CORPORA / "dialogues"]) for s in load_scripts(path)]
+
+
+def missing_captures(script: Script) -> list[str]:
+    """The PCD files a script shows that are not on this machine (paths are relative to the repo)."""
+    sources = [script.camera, *(t.show for t in script.turns if t.show is not None)]
+    sources += [item.source for item in script.knowledge]
+    paths = {s.path for s in sources if s.kind == "pcd" and s.path}
+    return sorted(p for p in paths if not (REPO / p).is_file())
 
 
 @pytest.fixture(scope="module")
@@ -61,6 +70,9 @@ def test_the_corpus_has_enough_dialogues() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("script", SCRIPTS, ids=[s.name for s in SCRIPTS])
 def test_dialogue(script: Script, service: RobotService, similarity: EmbeddingSimilarity) -> None:
+    missing = missing_captures(script)
+    if missing:
+        pytest.skip(f"real captures not found: {', '.join(missing)} (a user's clone has no ../shared)")
     result = run_script(script, world_factory(service, similarity))
     assert result.passed, format_result(result)
 
