@@ -62,7 +62,6 @@ def _frames(specs: list[str]) -> Iterator[tuple[str, RGBDFrame | None, str]]:
 
 
 def _segment(args: argparse.Namespace) -> int:
-    from bridge.console import print_json, print_table
     from vision.segment import segment
 
     entries: list[dict[str, Any]] = []
@@ -100,7 +99,14 @@ def _segment(args: argparse.Namespace) -> int:
                 "rejected_small_or_large": small,
             }
         )
-    if args.json:
+    return _report(entries, args.json)
+
+
+def _report(entries: list[dict[str, Any]], as_json: bool) -> int:
+    """Print per-frame entries (JSON or tables); exit status 1 when a file could not be read."""
+    from bridge.console import print_json, print_table
+
+    if as_json:
         print_json({"frames": entries})
     else:
         for entry in entries:
@@ -109,7 +115,6 @@ def _segment(args: argparse.Namespace) -> int:
 
 
 def _track(args: argparse.Namespace) -> int:
-    from bridge.console import print_json, print_table
     from vision.pipeline import VisionPipeline
 
     pipeline = VisionPipeline()
@@ -120,12 +125,7 @@ def _track(args: argparse.Namespace) -> int:
             continue
         entry = {"file": spec, "frame_id": frame.frame_id, **pipeline.process(frame).to_json()}
         entries.append(entry)
-    if args.json:
-        print_json({"frames": entries})
-    else:
-        for entry in entries:
-            print_table(str(entry["file"]), {k: v for k, v in entry.items() if k != "file"})
-    return 0 if all(e["status"] != "error" for e in entries) else 1
+    return _report(entries, args.json)
 
 
 def _show(args: argparse.Namespace) -> int:
