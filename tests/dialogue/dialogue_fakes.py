@@ -19,11 +19,11 @@ from dialogue.ports import (
     Recognition,
     Scene,
     SceneObject,
-    StateChange,
     Understood,
     ViewsProgress,
 )
 from dialogue.similarity import TableSimilarity
+from dialogue.simulated import RecordingListener, RecordingSpeech
 
 
 @dataclass
@@ -95,22 +95,6 @@ class FakeMemory:
         self.aliases[alias] = label
 
 
-@dataclass
-class Said:
-    lines: list[str] = field(default_factory=list)
-
-    def say(self, text: str) -> None:
-        self.lines.append(text)
-
-
-@dataclass
-class States:
-    changes: list[StateChange] = field(default_factory=list)
-
-    def on_state(self, change: StateChange) -> None:
-        self.changes.append(change)
-
-
 SIMILAR = TableSimilarity({("cup", "mug"): 0.71, ("laundry detergent", "shampoo"): 0.56})
 
 
@@ -121,8 +105,8 @@ class Rig:
     understanding: FakeUnderstanding = field(default_factory=FakeUnderstanding)
     perception: FakePerception = field(default_factory=FakePerception)
     memory: FakeMemory = field(default_factory=FakeMemory)
-    speech: Said = field(default_factory=Said)
-    states: States = field(default_factory=States)
+    speech: RecordingSpeech = field(default_factory=RecordingSpeech)
+    states: RecordingListener = field(default_factory=RecordingListener)
     clock: ManualClock = field(default_factory=ManualClock)
     config: DialogueConfig = field(default_factory=DialogueConfig)
     manager: DialogueManager = field(init=False)
@@ -143,13 +127,13 @@ class Rig:
         return self.perception.requests[-1]
 
     def views(self, status: CollectStatus = CollectStatus.COMPLETE, count: int | None = None) -> list[str]:
-        start = len(self.speech.lines)
+        start = len(self.speech.said)
         request = self.request
         n = request.n_views if count is None else count
         self.manager.on_views_collected(
             CollectResult(request.request_id, status, f"views#{request.request_id}", n)
         )
-        return self.speech.lines[start:]
+        return self.speech.said[start:]
 
     def progress(self, collected: int) -> None:
         self.manager.on_views_progress(
@@ -157,10 +141,10 @@ class Rig:
         )
 
     def advance(self, seconds: float) -> list[str]:
-        start = len(self.speech.lines)
+        start = len(self.speech.said)
         self.clock.advance(seconds)
         self.manager.tick()
-        return self.speech.lines[start:]
+        return self.speech.said[start:]
 
     def teach(self, *labels: str) -> None:
         for label in labels:

@@ -574,7 +574,7 @@ def test_on_timeout_fires_only_armed_timers() -> None:
     rig = Rig()
     rig.manager.on_timeout("answer")
     rig.manager.on_timeout("bogus")
-    assert rig.speech.lines == []
+    assert rig.speech.said == []
     rig.user("request_learn", "bowl")
     rig.manager.on_timeout("answer")
     assert rig.state == "idle"
@@ -586,13 +586,13 @@ def test_on_timeout_fires_only_armed_timers() -> None:
 def test_component_down_during_learning_and_back() -> None:
     rig = learning_rig()
     rig.manager.on_component_down("vision")
-    assert rig.speech.lines[-1] == "My vision is not working right now."
+    assert rig.speech.said[-1] == "My vision is not working right now."
     assert rig.state == "idle"
     rig.teach("mug")
     assert rig.user("recognize") == ["Sorry, I can't do that right now: my vision is not working."]
     rig.manager.on_component_down("vision")  # announced once
     rig.manager.on_component_up("vision")
-    assert rig.speech.lines[-1] == "My vision is working again."
+    assert rig.speech.said[-1] == "My vision is working again."
     rig.user("recognize")
     assert rig.state == "recognising"
 

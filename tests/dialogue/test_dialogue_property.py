@@ -112,7 +112,7 @@ events = st.one_of(
 
 def apply(rig: Rig, event: object) -> list[str]:
     manager = rig.manager
-    before = len(rig.speech.lines)
+    before = len(rig.speech.said)
     if isinstance(event, Utterance):
         understood = Understood(Intent.parse(event.intent), 1.0, event.entity)
         source = "typed" if event.asr_confidence is None else "asr"
@@ -137,7 +137,7 @@ def apply(rig: Rig, event: object) -> list[str]:
         rig.memory.fail, rig.perception.fail = event.memory, event.perception
     elif isinstance(event, Answer):
         rig.memory.answer = Recognition(event.label, event.confidence)
-    return rig.speech.lines[before:]
+    return rig.speech.said[before:]
 
 
 def check_consistent(rig: Rig) -> None:
