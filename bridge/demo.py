@@ -17,15 +17,17 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import zenoh
 from PIL import Image, ImageDraw
 
+from bridge import protocol
 from bridge.ports import (
     CollectedViews,
     Timeouts,
     ZenohMemory,
-    ZenohPerception,
     ZenohSpeech,
 )
+from bridge.recording import SessionRecorder
 from bridge.world import ROBOT, RobotService, ScriptedWorld
 from dialogue import machine
 from dialogue.machine import DialogueManager
@@ -73,6 +75,18 @@ DEFAULT_PLAN = (
     Step(Showing("laundry_detergent"), "What is this?"),  # new: mistaken for a known one, corrected
     Step(Showing("laundry_detergent", 2, 3), "What is this?"),
 )
+
+# The shipped recording's session (corpora/recordings): three objects taught — the third after the
+# robot mistook it for the first and was corrected — then each asked about from another view.
+THREE_PLAN = (
+    Step(Showing("mug"), "This is a mug."),
+    Step(Showing("banana"), "This is a banana."),
+    Step(Showing("cup"), "What is this?"),
+    Step(Showing("mug", 2, 3), "What is this?"),
+    Step(Showing("banana", 2, 4), "What is this?"),
+    Step(Showing("cup", 1, 2), "What is this?"),
+)
+PLANS = {"tour": DEFAULT_PLAN, "three": THREE_PLAN}
 
 
 @dataclass
@@ -145,10 +159,28 @@ class _RecordingMemory(ZenohMemory):
         self.report.previews.setdefault(label, []).extend(strips)
 
 
-def run_demo(service: RobotService, similarity: LabelSimilarity | None, plan: Sequence[Step]) -> DemoReport:
+def run_demo(
+    service: RobotService,
+    similarity: LabelSimilarity | None,
+    plan: Sequence[Step],
+    record: Path | None = None,
+) -> DemoReport:
+    """Play ``plan``; with ``record``, the session (frames, utterances, states) goes into that MCAP file."""
     if similarity is not None:
         similarity.similarity("mug", "cup")  # loads the embedding model now, not in the first answer
     report = DemoReport()
+    recorder = SessionRecorder(service.client, ROBOT, record) if record is not None else None
+    try:
+        _run_plan(service, similarity, plan, report)
+    finally:
+        if recorder is not None:
+            recorder.close()
+    return report
+
+
+def _run_plan(
+    service: RobotService, similarity: LabelSimilarity | None, plan: Sequence[Step], report: DemoReport
+) -> None:
     started = time.perf_counter()
     world = ScriptedWorld(service, Script(name="demo", turns=()), similarity)
     perception = world.perception
@@ -161,23 +193,36 @@ def run_demo(service: RobotService, similarity: LabelSimilarity | None, plan: Se
     )
     manager = DialogueManager(ports)
     world.attach(manager)
+    teacher = _Teacher(service.client.declare_publisher(protocol.key(ROBOT, protocol.SPEECH_IN)))
     try:
         for step in plan:
-            _play(step, manager, world, perception, report, started)
+            _play(step, manager, world, teacher, report, started)
         report.knowledge = [
             {"label": k.label, "aliases": list(k.aliases), "views": k.views} for k in ports.memory.labels()
         ]
     finally:
+        teacher.publisher.undeclare()
         world.close()
     report.duration_s = time.perf_counter() - started
-    return report
+
+
+@dataclass
+class _Teacher:
+    """The teacher's voice: what it says goes to the manager and, as typed input, on ``speech/in``
+    (so that a recording of the session holds it, and a replay can say it again)."""
+
+    publisher: zenoh.Publisher
+
+    def say(self, manager: DialogueManager, text: str) -> None:
+        self.publisher.put(protocol.dumps(protocol.SpeechIn(text, stamp=time.time()).to_json()))
+        manager.on_user_utterance(text)
 
 
 def _play(
     step: Step,
     manager: DialogueManager,
     world: ScriptedWorld,
-    perception: ZenohPerception,
+    teacher: _Teacher,
     report: DemoReport,
     started: float,
 ) -> None:
@@ -190,7 +235,7 @@ def _play(
         if utterance is None:
             return
         report.lines.append(Line("user", utterance, time.perf_counter() - started))
-        manager.on_user_utterance(utterance)
+        teacher.say(manager, utterance)
         _settle(manager, report)
         if asked and manager.state in (machine.AWAITING_FEEDBACK, machine.ASKING_NAME):
             report.recognitions.append(

@@ -15,7 +15,7 @@ import functools
 import json
 import logging
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any, ClassVar
 
 import zenoh
@@ -66,16 +66,16 @@ class Node:
         """Declare subscriptions, queryables and publishers."""
 
     def close(self) -> None:
+        """Stop: inputs first (which ends the workers they feed), then the workers, then the publishers
+        — a publisher undeclared while a worker is in its ``put`` fails with "Already borrowed"."""
         self.stopping.set()
-        for entity in reversed(self._declared):
-            try:
-                entity.undeclare()
-            except zenoh.ZError as exc:  # already gone with a closed session
-                log.debug("undeclare failed: %s", exc)
-        self._declared.clear()
+        publishers = [e for e in self._declared if isinstance(e, zenoh.Publisher)]
+        _undeclare(e for e in reversed(self._declared) if not isinstance(e, zenoh.Publisher))
         for worker in self._workers:
             worker.join(timeout=2.0)
         self._workers.clear()
+        _undeclare(reversed(publishers))
+        self._declared.clear()
 
     def __enter__(self) -> Node:
         self.start()
@@ -215,3 +215,11 @@ def wait_alive(session: zenoh.Session, robot: str, component: str, timeout: floa
         return arrived.wait(timeout)
     finally:
         watcher.undeclare()
+
+
+def _undeclare(entities: Iterable[Any]) -> None:
+    for entity in entities:
+        try:
+            entity.undeclare()
+        except zenoh.ZError as exc:  # already gone with a closed session
+            log.debug("undeclare failed: %s", exc)

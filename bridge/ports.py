@@ -139,9 +139,9 @@ class ZenohPerception(Client):
     def update_scene(self, message: dict[str, Any]) -> None:
         """Called for every ``vision/objects`` message; see ``_on_table`` for what counts as an object."""
         objects = self._on_table(message.get("objects", []))
-        # Among several objects vision's ``focus`` is the moved one *or else the largest*, and the
-        # message does not say which: so only a lone object is the focus, several stay ambiguous.
-        scene = Scene(tuple(SceneObject(str(o["track_id"])) for o in objects))
+        # Vision's ``focus`` is the moved object *or else the largest*, so it is not used: among several
+        # objects the focus is the only one vision flags ``moving`` (Scene.focus), otherwise none.
+        scene = Scene(tuple(SceneObject(str(o["track_id"]), o.get("moving") is True) for o in objects))
         with self._lock:
             changed = scene != self._scene
             self._scene = scene
@@ -183,7 +183,10 @@ class ZenohPerception(Client):
         )
 
     def progress(self, message: dict[str, Any]) -> None:
-        """Called for every ``vision/progress`` message."""
+        """Called for every ``vision/progress`` message; the dialogue hears of views, not of the
+        collection's start ("collected": 0, which is there for replays)."""
+        if int(message["collected"]) == 0:
+            return
         self.on_progress(
             ViewsProgress(int(message["request_id"]), int(message["collected"]), int(message["needed"]))
         )

@@ -1,15 +1,26 @@
 """Headless replay of a recorded session through the real nodes over Zenoh.
 
-The recording's frames and user utterances are published again — at their recorded times
-(``speed=1``) or as fast as the pipeline takes them (``speed=None``: each frame waits until vision
-has processed the previous one) — to the vision, NLU, memory and dialogue nodes; the robot's
-answers are compared, turn by turn, with the recorded ones. Before publishing what was recorded
-after the robot's k-th line, the replay waits until the replayed robot has said k lines, so the
-conversation stays in step whatever the speed. Given the same memory file, replay is deterministic.
+The recording's frames and user utterances are published again to the vision, NLU, memory and
+dialogue nodes, and the robot's answers are compared, turn by turn, with the recorded ones.
+
+Inputs go out in lockstep with the robot: each input (a frame or an utterance) waits until the
+replayed robot has produced as many outputs — lines on ``speech/out``, changes on
+``dialogue/state``, messages on ``vision/progress`` — as the recorded robot had when that input
+arrived. A frame live vision never processed (no ``vision/objects`` report of it: dropped as stale)
+is not replayed, and a frame that became the first view of a collection registered after it arrived
+goes after that collection's start (vision announces it with ``"collected": 0`` and names every
+view's frame). So collections take the same frames as they did live, and, given the same memory
+file, the replay is deterministic.
+
+Each frame waits until vision has processed it. ``speed=None`` ("max") sends each input as soon as
+its cue holds; ``speed=1`` (or any factor) also keeps the recorded pace, the clock stopping while
+the replay waits for the robot. A recording without vision's reports (written by hand) is
+replayed frame by frame in file order.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import threading
@@ -22,11 +33,16 @@ from typing import Any
 import zenoh
 
 from bridge import protocol
+from vision.frame import FrameDecodeError, decode_header
 from vision.recording import FRAME_KEY, Record, SessionReader
 
 log = logging.getLogger(__name__)
 ANSWER_TIMEOUT_S = 60.0
 FRAME_TIMEOUT_S = 5.0
+DIVERGED_TIMEOUT_S = 2.0  # once the replay has left the recorded path, do not wait a minute per step
+OUTPUT_KEYS = (protocol.SPEECH_OUT, protocol.DIALOGUE_STATE, protocol.VISION_PROGRESS)
+INPUT_KEYS = (FRAME_KEY, protocol.SPEECH_IN)
+Counts = tuple[int, ...]  # outputs so far, one count per OUTPUT_KEYS
 
 
 @dataclass
@@ -60,21 +76,30 @@ class ReplayResult:
 
 
 class _Listener:
-    """The replayed robot's lines and vision's processed-frame stamps, as they arrive."""
+    """The replayed robot's outputs (lines, state changes, progress) and vision's processed frames."""
 
     def __init__(self, session: zenoh.Session, robot: str) -> None:
         self.said: list[str] = []
+        self.counts = [0] * len(OUTPUT_KEYS)
         self.processed = 0.0
         self._changed = threading.Condition()
         self._subscribers = [
-            session.declare_subscriber(protocol.key(robot, protocol.SPEECH_OUT), self._on_speech),
-            session.declare_subscriber(protocol.key(robot, protocol.VISION_OBJECTS), self._on_objects),
+            session.declare_subscriber(protocol.key(robot, relative), self._counter(i))
+            for i, relative in enumerate(OUTPUT_KEYS)
         ]
+        self._subscribers.append(
+            session.declare_subscriber(protocol.key(robot, protocol.VISION_OBJECTS), self._on_objects)
+        )
 
-    def _on_speech(self, sample: zenoh.Sample) -> None:
-        with self._changed:
-            self.said.append(json.loads(sample.payload.to_bytes())["text"])
-            self._changed.notify_all()
+    def _counter(self, index: int) -> Any:
+        def count(sample: zenoh.Sample) -> None:
+            with self._changed:
+                if OUTPUT_KEYS[index] == protocol.SPEECH_OUT:
+                    self.said.append(json.loads(sample.payload.to_bytes())["text"])
+                self.counts[index] += 1
+                self._changed.notify_all()
+
+        return count
 
     def _on_objects(self, sample: zenoh.Sample) -> None:
         with self._changed:
@@ -84,6 +109,12 @@ class _Listener:
     def wait_lines(self, count: int, timeout: float) -> bool:
         with self._changed:
             return self._changed.wait_for(lambda: len(self.said) >= count, timeout)
+
+    def wait_counts(self, barrier: Counts, timeout: float) -> bool:
+        with self._changed:
+            return self._changed.wait_for(
+                lambda: all(have >= want for have, want in zip(self.counts, barrier, strict=True)), timeout
+            )
 
     def wait_processed(self, stamp: float, timeout: float) -> bool:
         with self._changed:
@@ -96,53 +127,162 @@ class _Listener:
 
 def replay(path: Path, client: zenoh.Session, robot: str, speed: float | None) -> ReplayResult:
     """Publish the recording at ``path`` to the robot's running nodes and compare the answers."""
-    listener = _Listener(client, robot)
-    frames_out = client.declare_publisher(protocol.key(robot, protocol.CAMERA_RGBD))
-    speech_out = client.declare_publisher(protocol.key(robot, protocol.SPEECH_IN))
-    turns = [Turn(user=None)]
-    recorded_lines = frames = 0
-    try:
-        for record, delay in _paced(SessionReader(path).records(), speed):
-            if delay > 0:
-                time.sleep(delay)
+    with _Replayer(client, robot) as replayer:
+        replayer.run(path, speed)
+        return replayer.result()
+
+
+@dataclass(frozen=True)
+class Cue:
+    """When an input goes out in a lockstep replay: after the recorded record ``after`` (its own
+    position, or later for a frame a collection registered after its arrival took a view from), once
+    the replayed robot has produced ``barrier`` outputs. ``barrier`` None: the input is not replayed."""
+
+    after: int
+    barrier: Counts | None
+
+
+class _Replayer:
+    """Publishes a recording's inputs and collects the turns; one replay."""
+
+    def __init__(self, client: zenoh.Session, robot: str) -> None:
+        self.listener = _Listener(client, robot)
+        self.frames_out = client.declare_publisher(protocol.key(robot, protocol.CAMERA_RGBD))
+        self.speech_out = client.declare_publisher(protocol.key(robot, protocol.SPEECH_IN))
+        self.turns = [Turn(user=None)]
+        self.recorded_lines = self.frames = 0
+        self.timeout, self.diverged = ANSWER_TIMEOUT_S, False
+
+    def run(self, path: Path, speed: float | None) -> None:
+        """Each input once the robot has produced its cue's outputs; at the recorded pace divided by
+        ``speed`` (the clock stops while the replay waits for the robot), or as fast as it goes."""
+        cues = iter(lockstep_cues(path))
+        self.clock = _Clock(speed)
+        deferred: list[tuple[int, Record, Counts]] = []  # frames waiting for a later position
+        for position, record in enumerate(SessionReader(path).records()):
+            while deferred and deferred[0][0] < position:
+                self._cued(*deferred.pop(0)[1:])
             if record.key == protocol.SPEECH_OUT:
-                recorded_lines += 1
-                turns[-1].expected.append(json.loads(record.payload)["text"])
-                continue
-            if not listener.wait_lines(recorded_lines, ANSWER_TIMEOUT_S):
-                log.warning("the robot said %d of %d recorded lines", len(listener.said), recorded_lines)
-            if record.key == FRAME_KEY:
-                frames += 1
-                frames_out.put(record.payload)
-                if speed is None:  # as fast as the pipeline takes them: wait for this frame
-                    listener.wait_processed(record.frame().stamp, FRAME_TIMEOUT_S)
-            elif record.key == protocol.SPEECH_IN:
-                speech_out.put(record.payload)
-                turns.append(Turn(user=json.loads(record.payload)["text"]))
-        listener.wait_lines(recorded_lines, ANSWER_TIMEOUT_S)
+                self._expect(record)
+            elif record.key in INPUT_KEYS:
+                cue = next(cues)
+                if cue.barrier is None:  # live vision never processed this frame
+                    continue
+                if cue.after > position:
+                    deferred.append((cue.after, record, cue.barrier))
+                    deferred.sort(key=lambda item: item[0])
+                else:
+                    self._cued(record, cue.barrier)
+        for _after, record, barrier in deferred:
+            self._cued(record, barrier)
+
+    def _cued(self, record: Record, barrier: Counts) -> None:
+        self.clock.sleep_until(record.stamp)
+        timeout = 0.0 if self.diverged and record.key == FRAME_KEY else self.timeout
+        with self.clock.stopped():
+            self._in_step(self.listener.wait_counts(barrier, timeout), record)
+        self._send(record)
+
+    def _expect(self, record: Record) -> None:
+        self.recorded_lines += 1
+        self.turns[-1].expected.append(json.loads(record.payload)["text"])
+
+    def _in_step(self, in_step: bool, record: Record) -> None:
+        if not in_step and not self.diverged:
+            log.warning("the replay left the recorded path before %s at %.3f s", record.key, record.stamp)
+            self.diverged, self.timeout = True, DIVERGED_TIMEOUT_S
+
+    def _send(self, record: Record) -> None:
+        if record.key == FRAME_KEY:
+            self.frames += 1
+            self.frames_out.put(record.payload)
+            with self.clock.stopped():  # every frame is processed, as it was live
+                self.listener.wait_processed(_stamp(record), FRAME_TIMEOUT_S)
+        else:
+            self.speech_out.put(record.payload)
+            self.turns.append(Turn(user=json.loads(record.payload)["text"]))
+
+    def result(self) -> ReplayResult:
+        self.listener.wait_lines(self.recorded_lines, self.timeout)
         time.sleep(0.5)  # anything the robot says beyond the recording still counts as a mismatch
-        _assign(turns, listener.said)
-    finally:
-        listener.close()
-        frames_out.undeclare()
-        speech_out.undeclare()
-    return ReplayResult(turns, [], frames)
+        _assign(self.turns, self.listener.said)
+        return ReplayResult(self.turns, [], self.frames)
+
+    def __enter__(self) -> _Replayer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.listener.close()
+        self.frames_out.undeclare()
+        self.speech_out.undeclare()
 
 
-def _paced(records: Iterator[Record], speed: float | None) -> Iterator[tuple[Record, float]]:
-    """Each record with how long to wait before it: the recorded gap divided by ``speed``, or 0."""
-    start_record: float | None = None
-    start_wall = time.monotonic()
-    for record in records:
-        if record.key not in (FRAME_KEY, protocol.SPEECH_IN, protocol.SPEECH_OUT):
-            continue
-        if speed is None:
-            yield record, 0.0
-            continue
-        if start_record is None:
-            start_record = record.stamp
-        due = start_wall + (record.stamp - start_record) / speed
-        yield record, due - time.monotonic()
+def lockstep_cues(path: Path) -> list[Cue]:
+    """The cue of each input record, in file order.
+
+    An input waits for what the robot had produced when it arrived. A frame that live vision took a
+    view from, for a collection registered after the frame arrived (vision processed it late), goes
+    after that registration ("collected": 0) and waits for it."""
+    counts = [0] * len(OUTPUT_KEYS)
+    cues: list[Cue] = []
+    frame_at: dict[float, int] = {}  # frame stamp -> its index in cues
+    processed: set[float] = set()
+    start: tuple[int, Counts] | None = None  # position and outputs at the current collection's start
+    for position, record in enumerate(SessionReader(path).records()):
+        if record.key in OUTPUT_KEYS:
+            counts[OUTPUT_KEYS.index(record.key)] += 1
+        if record.key in INPUT_KEYS:
+            if record.key == FRAME_KEY:
+                frame_at[_stamp(record)] = len(cues)
+            cues.append(Cue(position, tuple(counts)))
+        elif record.key == protocol.VISION_OBJECTS:
+            processed.add(float(record.json().get("stamp", -1.0)))
+        elif record.key == protocol.VISION_PROGRESS:
+            message = record.json()
+            if message.get("collected") == 0:
+                start = (position, tuple(counts))
+            index = frame_at.get(message.get("frame_stamp", -1.0))
+            if start is not None and index is not None and cues[index].after < start[0]:
+                cues[index] = Cue(*start)
+    if processed:  # frames live vision never processed are not replayed
+        for stamp, index in frame_at.items():
+            if stamp not in processed:
+                cues[index] = Cue(cues[index].after, None)
+    return cues
+
+
+def _stamp(record: Record) -> float:
+    try:
+        return float(decode_header(record.payload)["stamp"])
+    except FrameDecodeError:
+        return -1.0
+
+
+class _Clock:
+    """The recording's time on the wall clock, divided by ``speed`` (None: no waiting at all); time
+    spent waiting for the robot is not counted, so one slow answer does not rush what follows."""
+
+    def __init__(self, speed: float | None) -> None:
+        self.speed = speed
+        self._origin: tuple[float, float] | None = None  # (recorded stamp, wall time) of the start
+
+    def sleep_until(self, stamp: float) -> None:
+        if self.speed is None:
+            return
+        if self._origin is None:
+            self._origin = (stamp, time.monotonic())
+        delay = self._origin[1] + (stamp - self._origin[0]) / self.speed - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+
+    @contextlib.contextmanager
+    def stopped(self) -> Iterator[None]:
+        began = time.monotonic()
+        try:
+            yield
+        finally:
+            if self._origin is not None:
+                self._origin = (self._origin[0], self._origin[1] + time.monotonic() - began)
 
 
 def _assign(turns: list[Turn], said: list[str]) -> None:

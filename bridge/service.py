@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import zenoh
 
@@ -26,6 +26,8 @@ NodeFactory = Callable[[zenoh.Session, str], Node]
 class ServiceConfig:
     scene: str = "synthetic:empty"  # what the camera node shows
     rate_hz: float = 15.0
+    camera_downscale: int = 1  # 2: publish 320x240 from a 640x480 source
+    camera_compressed: bool = False  # JPEG colour + PNG depth on camera/rgbd (vision decodes either)
     memory: Path = field(default_factory=lambda: state_dir() / "memory.sqlite")
     nlu: NLUConfig = field(default_factory=lambda: _nlu_config("rasa"))
     features: str = "default"
@@ -43,7 +45,19 @@ def _nlu_config(backend: str) -> NLUConfig:
 def _camera(config: ServiceConfig) -> NodeFactory:
     from bridge.nodes.camera import CameraNode
 
-    return lambda session, robot: CameraNode(session, robot, scene=config.scene, rate_hz=config.rate_hz)
+    return lambda session, robot: CameraNode(session, robot, **camera_options(config))
+
+
+def camera_options(config: ServiceConfig) -> dict[str, Any]:
+    """The camera node's keyword arguments from the service config."""
+    from vision.frame import FrameEncoding
+
+    return {
+        "scene": config.scene,
+        "rate_hz": config.rate_hz,
+        "downscale": config.camera_downscale,
+        "encoding": FrameEncoding.compressed() if config.camera_compressed else FrameEncoding(),
+    }
 
 
 def _vision(config: ServiceConfig) -> NodeFactory:

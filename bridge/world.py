@@ -42,7 +42,7 @@ from bridge.ports import (
     ZenohUnderstanding,
     is_candidate,
 )
-from bridge.service import ServiceConfig, factories
+from bridge.service import ServiceConfig, camera_options, factories
 from dialogue.checker import ScriptWorld
 from dialogue.machine import DialogueManager
 from dialogue.ports import LabelSimilarity, PortError, Ports
@@ -86,9 +86,7 @@ class RobotService:
         self.table = TableWatch(self.client)
         try:
             # Paced, every frame is processed, so a script sees the same views on any machine.
-            camera = CameraNode(
-                self.robot_session, ROBOT, scene=config.scene, rate_hz=config.rate_hz, paced=paced
-            )
+            camera = CameraNode(self.robot_session, ROBOT, paced=paced, **camera_options(config))
             others = [f(self.robot_session, ROBOT) for f in factories(["vision", "nlu"], config)]
             for node in (camera, *others):
                 node.start()

@@ -1,9 +1,10 @@
 """The per-frame vision pipeline: segment → track → mask → view of the object of interest.
 
 ``VisionPipeline(config).process(frame)`` returns a :class:`FrameResult` that says what it saw (every
-object with its track id, pixel bbox, 3-D centroid, point count, flags and mask), which object is the
-focus (the one the user moves, or the only one) and, for that object, a :class:`~vision.preprocess.View`
-with its acceptance verdict. Bad input never raises: the result's status says what was wrong.
+object with its track id, pixel bbox, 3-D centroid, point count, flags, mask and whether it is being
+moved), which object is the focus (the one the user moves, or the only one) and, for that object, a
+:class:`~vision.preprocess.View` with its acceptance verdict. Bad input never raises: the result's
+status says what was wrong.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ class ObjectReport:
     point_count: int  # mask pixels with depth
     flags: list[str]
     mask: BoolArray = field(repr=False)
+    moving: bool = False  # a track being moved or just held up (TrackState.moving); never an untracked one
 
     def to_json(self) -> dict[str, object]:
         return {
@@ -51,6 +53,7 @@ class ObjectReport:
             "centroid": [round(c, 4) for c in self.centroid],
             "point_count": self.point_count,
             "flags": self.flags,
+            "moving": self.moving,
         }
 
 
@@ -170,7 +173,9 @@ class VisionPipeline:
             rest = cand.mask & ~mask if cand is not None and not state.clean else None
             attached = rest is not None and int(rest.sum()) >= self.config.preprocess.min_mask_pixels
             flags = self._flags(frame, cand, state, mask, attached)
-            reports.append(self._report(state.track_id, state.status.value, mask, state.position, flags))
+            reports.append(
+                self._report(state.track_id, state.status.value, mask, state.position, flags, state.moving)
+            )
             if cand is None:
                 continue
             used.add(state.candidate)
@@ -204,10 +209,11 @@ class VisionPipeline:
         mask: BoolArray,
         centroid: tuple[float, float, float],
         flags: set[Flag],
+        moving: bool = False,
     ) -> ObjectReport:
         bbox = _bbox(mask) if mask.any() else (0, 0, 0, 0)
         return ObjectReport(
-            track_id, status, bbox, centroid, int(mask.sum()), sorted(f.value for f in flags), mask
+            track_id, status, bbox, centroid, int(mask.sum()), sorted(f.value for f in flags), mask, moving
         )
 
     def _view(

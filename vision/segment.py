@@ -5,8 +5,9 @@ inliers → prism above the hull → Euclidean clustering → object candidates 
 
 Differences from the textbook PCL chain, and why:
 
-* Before the voxel grid the organised cloud is subsampled by a pixel stride (default 3). At 0.6–1.2 m a
-  pixel covers 1–2 mm, so every 1 cm voxel still gets points, and the voxel grid costs a ninth.
+* Before the voxel grid the organised cloud is subsampled by a pixel stride (default 3 at a 525-pixel
+  focal length, 640×480; scaled with the focal length, so 1 at 320×240). At 0.6–1.2 m a 640×480 pixel
+  covers 1–2 mm, so every 1 cm voxel still gets points, and the voxel grid costs a ninth.
 * The hull is computed with scipy in the plane's own 2-D coordinates: Open3D's hull is 3-D (qhull fails or
   is degenerate on coplanar points) and Open3D has no point-in-polygon test; the 2-D hull's half-planes give
   a vectorised inside test and a distance to the table edge.
@@ -63,7 +64,8 @@ class SegmentConfig:
 
     roi_min: tuple[float, float, float] = (-1.5, -1.5, 0.2)  # pass-through box, camera frame, metres
     roi_max: tuple[float, float, float] = (1.5, 1.5, 1.6)
-    stride: int = 3  # organised subsampling before the voxel grid (1 = every pixel)
+    stride: int = 3  # organised subsampling before the voxel grid at fx = reference_fx (1 = every pixel)
+    reference_fx: float = 525.0  # the focal length (pixels) ``stride`` is for; other cameras scale it
     max_points: int = 400_000  # larger clouds get a larger stride (and the result says so)
     voxel_size: float = 0.01
     plane_distance: float = 0.012  # RANSAC inlier threshold
@@ -188,7 +190,7 @@ def _segment(frame: RGBDFrame, config: SegmentConfig) -> SegmentResult:
     if not np.any(frame.depth > 0):  # NaN compares False
         return SegmentResult(SegmentStatus.ALL_NAN, "the depth map has no valid pixel")
     scene = _Scene(frame, np.asarray(config.roi_min, np.float32), np.asarray(config.roi_max, np.float32))
-    stride, notes = _stride(h * w, config)
+    stride, notes = _stride(h * w, frame.intrinsics.fx, config)
     sub_points, sub_ok = scene.window((0, 0, w, h), stride)
     timer.lap("passthrough")
     voxels, colors = _voxelize(sub_points[sub_ok], frame.color[::stride, ::stride][sub_ok], config.voxel_size)
@@ -234,8 +236,9 @@ def _finish(result: SegmentResult, timer: StageTimer) -> SegmentResult:
     return result
 
 
-def _stride(count: int, config: SegmentConfig) -> tuple[int, list[str]]:
-    stride = max(1, config.stride)
+def _stride(count: int, fx: float, config: SegmentConfig) -> tuple[int, list[str]]:
+    """The pixel stride that keeps the subsampled spacing in metres of ``config.stride`` at reference_fx."""
+    stride = max(1, round(config.stride * fx / config.reference_fx))
     if count <= config.max_points * stride * stride:
         return stride, []
     stride = int(np.ceil(np.sqrt(count / config.max_points)))

@@ -15,7 +15,8 @@ aligned shape stands for the object. Unmatched clean clusters start new tracks u
 hand (reaching in, or right next to something that does); a track without support for ``max_missing``
 frames is reported lost and dropped, and a later cluster there becomes a new track.
 
-The object of interest is the track that moved most over the last frames, or the only one.
+A track is *moving* when its path over the last ``motion_window`` frames is at least ``min_motion``; the
+object of interest is the moving track that moved most, else the previous one, else the largest.
 """
 
 from __future__ import annotations
@@ -82,6 +83,7 @@ class TrackState:
     candidate: int | None = None  # index into the frame's candidates
     clean: bool = False  # the matched cluster is the object alone (its points and mask are the object's)
     colors: FloatArray | None = None  # (N, 3) in [0, 1] for ``points`` when they come from the model
+    moving: bool = False  # being moved (or just held up after moving): see ``ParticleTracker._mark_moving``
 
 
 @dataclass
@@ -392,17 +394,32 @@ class ParticleTracker:
         return False
 
     def _choose_focus(self, states: list[TrackState]) -> None:
+        """Mark the moving tracks; the focus: the one moving most, else the previous one, else the largest."""
         alive = [s for s in states if s.status is not TrackStatus.LOST]
         if not alive:
             self.focus_id = None
             return
-        # A track younger than the motion window has no motion history worth comparing: it cannot take over.
-        settled = [s for s in alive if len(self._tracks[s.track_id].history) >= self.config.motion_window]
-        mover = max(settled or alive, key=lambda s: s.motion)
-        if mover.motion >= self.config.min_motion:
-            self.focus_id = mover.track_id
+        self._mark_moving(alive)
+        movers = [s for s in alive if s.moving]
+        if movers:
+            self.focus_id = max(movers, key=lambda s: s.motion).track_id
         elif self.focus_id not in {s.track_id for s in alive}:
             self.focus_id = max(alive, key=lambda s: len(s.points)).track_id
+
+    def _mark_moving(self, alive: list[TrackState]) -> None:
+        """``moving``: a path of at least ``min_motion`` over the last ``motion_window`` frames.
+
+        The path is summed over the whole window, so an object stays moving for up to one window
+        (10 frames, 0.7 s at 15 Hz) after it stops: a user who lifts an object and holds it up for a
+        moment still means it, and the flag does not flicker between the strokes of a showing; an object
+        put down goes still within that time. A track younger than the window has no motion history worth
+        comparing (its first frames re-anchor on a cluster still taking shape, or it is fingertips): it
+        is not moving while an older track is in view, so the flag always agrees with the focus.
+        """
+        window = self.config.motion_window
+        settled = [s for s in alive if len(self._tracks[s.track_id].history) >= window]
+        for state in settled or alive:
+            state.moving = state.motion >= self.config.min_motion
 
 
 def _motion(track: _Track) -> float:

@@ -1,4 +1,8 @@
-"""``apprentice bench speech``: word accuracy of pocketsphinx with the NLU grammar vs its general LM."""
+"""``apprentice bench speech``: word accuracy of pocketsphinx with the NLU grammar vs its general LM.
+
+``--confidence`` adds the confidence calibration (in-grammar vs out-of-grammar espeak-ng speech):
+the reproducible command behind the figures in docs/SPEECH.md.
+"""
 
 from __future__ import annotations
 
@@ -15,6 +19,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--nlu", type=Path, default=_NLU, help="Rasa NLU YAML the grammar is built from")
     parser.add_argument("--voice", default="en-us", help="espeak-ng voice")
     parser.add_argument("--details", action="store_true", help="include every utterance's transcript")
+    parser.add_argument(
+        "--confidence",
+        action="store_true",
+        help="also calibrate the ASR confidence (bridge.speech.calibration; ~140 espeak-ng utterances)",
+    )
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
@@ -31,4 +40,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         if not args.details:
             figures.pop("utterances")
         result[name] = figures
+    if args.confidence:
+        from bridge.speech.calibration import calibrate
+        from bridge.speech.session import teaching_grammar
+        from dialogue.config import DialogueConfig
+
+        result["confidence"] = calibrate(teaching_grammar(args.nlu), DialogueConfig().asr_min_confidence)
     return result

@@ -18,12 +18,19 @@ def register(verbs: argparse._SubParsersAction) -> None:
     parser = verbs.add_parser("demo", help="a scripted teaching conversation on the synthetic scene")
     parser.add_argument("--out", type=Path, default=Path("demo-output"), help="folder for the summary PNG")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    parser.add_argument(
+        "--plan",
+        choices=["tour", "three"],
+        default="tour",
+        help="tour: seven showings incl. an unknown object; three: teach three, correct one, ask each",
+    )
+    parser.add_argument("--record", type=Path, metavar="FILE.mcap", help="record the session for replay")
     add_service_arguments(parser)
     parser.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    from bridge.demo import DEFAULT_PLAN, format_transcript, run_demo, write_summary
+    from bridge.demo import PLANS, format_transcript, run_demo, write_summary
     from bridge.world import RobotService
     from dialogue.similarity import EmbeddingSimilarity
 
@@ -33,7 +40,7 @@ def _run(args: argparse.Namespace) -> int:
     print("starting the robot's nodes (camera, vision, NLU, memory) ...", file=sys.stderr)
     service = RobotService(config, paced=False)  # a live camera: the timings are the real ones
     try:
-        report = run_demo(service, EmbeddingSimilarity(), DEFAULT_PLAN)
+        report = run_demo(service, EmbeddingSimilarity(), PLANS[args.plan], args.record)
     finally:
         service.close()
     summary = args.out / "summary.png"

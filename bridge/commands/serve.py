@@ -49,6 +49,12 @@ def add_service_arguments(parser: argparse.ArgumentParser) -> None:
         "--scene", default="synthetic:empty", help="camera source: synthetic:CATEGORY, pcd:PATH"
     )
     parser.add_argument("--rate", type=float, default=15.0, help="camera frames per second")
+    parser.add_argument(
+        "--camera-downscale", type=int, choices=[1, 2, 4], default=1, help="publish 1/N of the resolution"
+    )
+    parser.add_argument(
+        "--camera-compressed", action="store_true", help="JPEG colour + PNG depth frames (thin links)"
+    )
     parser.add_argument("--memory", type=Path, help="perceptual memory file (default .state/memory.sqlite)")
     parser.add_argument("--nlu", choices=["rasa", "builtin"], default="rasa", help="NLU backend")
     parser.add_argument(
@@ -61,7 +67,12 @@ def service_config(args: argparse.Namespace) -> ServiceConfig:
     from nlu import NLUConfig
 
     config = ServiceConfig(
-        scene=args.scene, rate_hz=args.rate, nlu=NLUConfig(backend=args.nlu), features=args.features
+        scene=args.scene,
+        rate_hz=args.rate,
+        camera_downscale=args.camera_downscale,
+        camera_compressed=args.camera_compressed,
+        nlu=NLUConfig(backend=args.nlu),
+        features=args.features,
     )
     if args.memory:
         config.memory = args.memory

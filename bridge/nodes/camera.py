@@ -7,6 +7,10 @@ user keeps moving the object in front of the robot — while a long one (a recor
 what the robot sees; with ``"frames": N`` the scene is shown for N frames and then the camera shows
 ``"then"`` (default the bare table): the user takes the object away.
 
+``downscale`` publishes 1/N of the source's resolution (as a camera's QVGA mode) and ``encoding`` the
+frame's wire form: raw by default, or compressed (JPEG colour, lossless PNG depth: 320×240 goes from
+384 KB to ~75 KB) for a thin link or a recording small enough to ship. Vision decodes either.
+
 ``paced=True`` is for scripted dialogues: the camera publishes the next frame only once vision has
 reported the previous one on ``vision/objects`` (or after ``pace_timeout_s``), so every frame is
 processed and a dialogue sees the same views however loaded the machine is. A real camera never
@@ -28,7 +32,7 @@ import zenoh
 from bridge import protocol
 from bridge.node import Node, Payload
 from bridge.protocol import ProtocolError
-from vision.frame import RGBDFrame, encode_frame
+from vision.frame import FrameEncoding, RGBDFrame, downscale, encode_frame
 from vision.sources import SourceError, open_source
 from vision.sources.base import Source
 
@@ -52,11 +56,17 @@ class CameraNode(Node):
         rate_hz: float = 15.0,
         paced: bool = False,
         pace_timeout_s: float = 2.0,
+        downscale: int = 1,
+        encoding: FrameEncoding | None = None,
     ) -> None:
         super().__init__(session, robot)
         if rate_hz <= 0 or pace_timeout_s <= 0:
             raise ValueError("rate_hz and pace_timeout_s must be positive")
+        if downscale not in (1, 2, 4):
+            raise ValueError(f"downscale must be 1, 2 or 4, got {downscale}")
         self.period = 1.0 / rate_hz
+        self.downscale = downscale
+        self.encoding = encoding or FrameEncoding()
         self.paced, self.pace_timeout_s = paced, pace_timeout_s
         self._scene = scene
         self._cache: OrderedDict[str, Showing] = OrderedDict()
@@ -133,9 +143,10 @@ class CameraNode(Node):
                 log.info("camera source %s ended", self._scene)
                 self.stopping.wait(self.period)
                 continue
+            frame = downscale(frame, self.downscale)
             frame.stamp = time.time()
             try:
-                self._publisher.put(encode_frame(frame))
+                self._publisher.put(encode_frame(frame, self.encoding))
             except zenoh.ZError:  # the node is closing: its publisher is gone
                 break
             self.published += 1

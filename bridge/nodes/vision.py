@@ -26,7 +26,7 @@ from bridge import protocol
 from bridge.node import Node, Payload
 from bridge.protocol import ProtocolError
 from vision.features import FeatureExtractor, FeatureInput, make_extractor
-from vision.pipeline import FrameResult, PipelineConfig, VisionPipeline
+from vision.pipeline import FrameResult, ObjectReport, PipelineConfig, VisionPipeline
 from vision.preprocess import View
 
 log = logging.getLogger(__name__)
@@ -107,11 +107,12 @@ class VisionNode(Node):
 
     def _advance(self, collection: Collection, result: FrameResult) -> None:
         tracked = [o for o in result.objects if o.track_id is not None]
-        wanted = collection.track_id if collection.track_id is not None else result.focus_id
+        wanted = collection.track_id if collection.track_id is not None else wanted_object(result)
         present = any(o.track_id == wanted for o in tracked) if wanted is not None else False
         config = self.collect_config
         collection.absent = 0 if present else collection.absent + 1
-        collection.ambiguous = collection.ambiguous + 1 if len(tracked) > 1 and wanted is None else 0
+        ambiguous = wanted is None and len(in_view(result)) > 1
+        collection.ambiguous = collection.ambiguous + 1 if ambiguous else 0
         if collection.absent >= config.absent_frames and not collection.ambiguous:
             if collection.views:
                 self._finish(collection, "lost")
@@ -128,13 +129,7 @@ class VisionNode(Node):
         if collection.track_id is None:
             collection.track_id = view.track_id  # stay with the object the views started on
         collection.views.append(view)
-        progress = {
-            "request_id": collection.request_id,
-            "collected": len(collection.views),
-            "needed": collection.needed,
-            "stamp": time.time(),
-        }
-        self._progress.put(protocol.dumps(progress))
+        self._publish_progress(collection, result.stamp)
         if len(collection.views) >= collection.needed:
             self._finish(collection, "complete")
 
@@ -151,12 +146,24 @@ class VisionNode(Node):
             if self._collection is not None and not self._collection.done.is_set():
                 self._finish(self._collection, "failed")  # a newer request supersedes it
             self._collection = collection
+            self._publish_progress(collection, None)  # "collected": 0, before any frame can add a view
         finished = collection.done.wait(timeout)
         status = collection.status if finished else "timeout"
         with self._lock:
             if self._collection is collection:
                 self._collection = None
         return self._reply(collection, status or "timeout")
+
+    def _publish_progress(self, collection: Collection, frame_stamp: float | None) -> None:
+        """``frame_stamp``: the frame the newest view came from (a replay matches it to the recording)."""
+        progress = {
+            "request_id": collection.request_id,
+            "collected": len(collection.views),
+            "needed": collection.needed,
+            "stamp": time.time(),
+            "frame_stamp": frame_stamp,
+        }
+        self._progress.put(protocol.dumps(progress))
 
     def _parse_collect(self, payload: Payload) -> tuple[Collection, float]:
         request = protocol.loads_object(protocol.VISION_COLLECT, payload)
@@ -225,6 +232,24 @@ def preview_png(views: list[View], count: int = 8, side: int = 64) -> str:
     return base64.b64encode(out.getvalue()).decode()
 
 
+def in_view(result: FrameResult) -> list[ObjectReport]:
+    """The tracked objects the user can mean: not lost, with points (as the dialogue counts them)."""
+    return [o for o in result.objects if o.track_id is not None and o.status != "lost" and o.point_count]
+
+
+def wanted_object(result: FrameResult) -> int | None:
+    """The object a collection without a track id is for: the tracker's focus, unless it is a guess.
+
+    Among several objects in view the tracker's focus falls back to the previous focus or the largest
+    when none is being moved; collecting that one would teach whatever happens to be biggest, so
+    there is no wanted object then and the collection counts the frame as ambiguous.
+    """
+    objects = in_view(result)
+    if len(objects) > 1 and not any(o.moving for o in objects):
+        return None
+    return result.focus_id
+
+
 def objects_message(result: FrameResult, frame_id: str) -> dict[str, Any]:
     """The ``vision/objects`` payload of one processed frame (see docs/PROTOCOL.md)."""
     plane = None
@@ -247,6 +272,7 @@ def objects_message(result: FrameResult, frame_id: str) -> dict[str, Any]:
                 "centroid": [float(c) for c in o.centroid],
                 "points": o.point_count,
                 "flags": list(o.flags),
+                "moving": o.moving,
                 "mask": protocol.encode_mask(o.mask),
             }
             for o in result.objects

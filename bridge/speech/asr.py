@@ -8,20 +8,26 @@ One pocketsphinx Decoder holds three searches over the same acoustic model:
   path nor its n-best list is a complete sentence (the user said something the grammar lacks);
 * ``phones`` — an unconstrained phone loop, the yardstick of the confidence below.
 
-Confidence. The lattice posterior pocketsphinx offers (``Hypothesis.prob``) is useless under a
-small grammar: with few competitors it is high for garbage and low for correct sentences
-(measured: 0.87 for "the weather is nice today" forced to "that", 0.19 for a correct "this is a
-box of cookies"). Instead, the hypothesis's path score is compared with the phone loop's over
-the same audio: the phone loop is (nearly) the best any word sequence can score, so a small
-per-frame deficit means the words fit the sound, a large one means the search was forced onto
-words that were not said. confidence = logistic((margin - midpoint) / scale), with margin the
-per-frame difference of the path scores (pocketsphinx's integer log units, language weight
-included); ``midpoint`` and ``scale`` were calibrated on synthesised speech (docs/SPEECH.md). A
-transcript that is not the grammar search's best path (a complete sentence rescued from the
-n-best list, or the LM fallback) is also multiplied by ``fallback_penalty``: measured, such
-rescues are right for "goodbye" but wrong for out-of-grammar speech ("please open the window
-and then close the door" became "please learn the wooden spoon" at margin -8.5), so they should
-make the dialogue ask again rather than act.
+Confidence: the probability that the transcript is an in-grammar utterance heard right, from a
+logistic model over four pieces of evidence (``Evidence``), fitted on synthesised speech by
+bridge.speech.calibration (``apprentice bench speech --confidence``; figures in docs/SPEECH.md):
+
+* ``margin`` — the transcript's path score minus the phone loop's, per frame. The phone loop is
+  (nearly) the best any word sequence can score, so a small deficit means the words fit the sound;
+* ``unexplained_frames`` — frames the phone loop hears as speech but the transcript's path gives to
+  silence or a filler. This is how out-of-grammar speech scored high before: the search matched a
+  short sentence to the start ("the train leaves at noon" -> "not really") and let silence swallow
+  the rest, at a good per-frame margin;
+* ``grammar_path`` — whether it is the grammar search's own best path; n-best rescues and the LM
+  fallback are right for "goodbye" but mostly wrong for out-of-grammar speech;
+* ``words`` (counted up to 4) — the grammar's fixed per-sentence cost weighs more on short
+  utterances, so a correct "hello" has a worse margin than a correct sentence; the word count
+  corrects for it (before: "hello" 0.13).
+
+Measured and left out (no gain on the held-out set): the margin per speech frame or per phone
+instead of per frame, word overlap with the default LM's hypothesis, the LM's score, pocketsphinx's
+lattice posterior (``Hypothesis.prob``: 0.87 for "the weather is nice today" forced to "that",
+0.19 for a correct "this is a box of cookies"), the longest frames-per-phone of a word.
 """
 
 from __future__ import annotations
@@ -30,11 +36,12 @@ import itertools
 import logging
 import math
 import os
+import re
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import pocketsphinx
 
@@ -48,6 +55,8 @@ Search = Literal["grammar", "nbest", "lm", "none"]
 _MODEL = Path(pocketsphinx.get_model_path()) / "en-us"
 _MIN_COMPOUND_PART = 3
 _MIN_UTTERANCE_S = 0.1
+_FILLER = re.compile(r"<sil>|<s>|</s>|\(NULL\)|\[.*\]|\+.*\+")
+_PHONE_SILENCE = re.compile(r"SIL|\+.*\+")
 
 
 class SpeechRecognitionError(RuntimeError):
@@ -55,13 +64,50 @@ class SpeechRecognitionError(RuntimeError):
 
 
 @dataclass(frozen=True)
+class Evidence:
+    """What the confidence is computed from (see the module doc); kept on the Transcript for calibration."""
+
+    margin: float
+    grammar_path: bool
+    words: int
+    unexplained_frames: int
+
+
+@dataclass(frozen=True)
+class ConfidenceModel:
+    """confidence = logistic(bias + sum of weight x feature); defaults fitted by bridge.speech.calibration."""
+
+    bias: float = 3.02
+    margin: float = 0.195
+    grammar_path: float = 1.0
+    words: float = -0.81
+    unexplained_frames: float = -0.063
+    max_words: int = 4
+
+    def features(self, evidence: Evidence) -> tuple[float, float, float, float]:
+        """The model's inputs, in the order of ``weights``."""
+        return (
+            evidence.margin,
+            float(evidence.grammar_path),
+            float(min(evidence.words, self.max_words)),
+            float(evidence.unexplained_frames),
+        )
+
+    @property
+    def weights(self) -> tuple[float, float, float, float]:
+        return (self.margin, self.grammar_path, self.words, self.unexplained_frames)
+
+    def confidence(self, evidence: Evidence) -> float:
+        z = self.bias + sum(w * x for w, x in zip(self.weights, self.features(evidence), strict=True))
+        return 1.0 / (1.0 + math.exp(-max(min(z, 50.0), -50.0)))
+
+
+@dataclass(frozen=True)
 class AsrConfig:
-    """Recogniser settings. ``margin_*`` map the score margin to a confidence (see the module doc)."""
+    """Recogniser settings; ``confidence`` maps the evidence to a confidence (see the module doc)."""
 
     sample_rate: int = SAMPLE_RATE
-    margin_midpoint: float = -9.5
-    margin_scale: float = 1.5
-    fallback_penalty: float = 0.5
+    confidence: ConfidenceModel = ConfidenceModel()
     use_grammar: bool = True
     nbest: int = 10
     lm_fallback: bool = True
@@ -76,10 +122,19 @@ class Transcript:
     search: Search
     margin: float | None = None
     duration_s: float = 0.0
+    evidence: Evidence | None = None
 
     @classmethod
     def nothing(cls, duration_s: float = 0.0) -> Transcript:
         return cls(text="", confidence=0.0, search="none", duration_s=duration_s)
+
+
+class _Decoded(NamedTuple):
+    """One search's hypothesis, its path score (logmath units) and its segments (word, first, last frame)."""
+
+    text: str
+    score: float
+    segments: tuple[tuple[str, int, int], ...]
 
 
 class SpeechRecognizer:
@@ -115,17 +170,22 @@ class SpeechRecognizer:
             log.debug("no complete grammar sentence (%r): using the language model", heard)
             heard, search = self._decode(self._lm_search, audio), "lm"
         reference = self._decode("phones", audio)
-        if heard is None or reference is None or not normalise(heard[0]):
+        if heard is None or reference is None or not normalise(heard.text):
             return Transcript.nothing(duration)
-        frames = max(self._decoder.n_frames(), 1)
-        margin = (heard[1] - reference[1]) / frames
-        confidence = self._confidence(margin) * (1.0 if search == "grammar" else self.config.fallback_penalty)
-        return Transcript(normalise(heard[0]), round(confidence, 3), search, round(margin, 3), duration)
+        text = normalise(heard.text)
+        evidence = Evidence(
+            margin=round((heard.score - reference.score) / max(self._decoder.n_frames(), 1), 3),
+            grammar_path=search == "grammar",
+            words=len(text.split()),
+            unexplained_frames=_unexplained_frames(heard.segments, reference.segments),
+        )
+        confidence = self.config.confidence.confidence(evidence)
+        return Transcript(text, round(confidence, 3), search, evidence.margin, duration, evidence)
 
     # --- internals -----------------------------------------------------------------------------
 
-    def _decode(self, search: str, audio: bytes) -> tuple[str, float] | None:
-        """(hypothesis, path score in logmath units) of one search over the whole utterance."""
+    def _decode(self, search: str, audio: bytes) -> _Decoded | None:
+        """The hypothesis of one search over the whole utterance, with its score and segments."""
         self._decoder.activate_search(search)
         self._decoder.start_utt()
         self._decoder.process_raw(audio, full_utt=True)
@@ -134,28 +194,26 @@ class SpeechRecognizer:
         if hyp is None or hyp.best_score <= 0.0:
             return None
         # The binding hands back exp(score); logmath.log recovers pocketsphinx's integer score.
-        return hyp.hypstr, float(self._decoder.get_logmath().log(hyp.best_score))
+        segments = tuple((s.word, s.start_frame, s.end_frame) for s in self._decoder.seg())
+        return _Decoded(hyp.hypstr, float(self._decoder.get_logmath().log(hyp.best_score)), segments)
 
-    def _decode_grammar(self, audio: bytes) -> tuple[tuple[str, float] | None, Search]:
+    def _decode_grammar(self, audio: bytes) -> tuple[_Decoded | None, Search]:
         """The best *complete* grammar sentence among the first ``nbest`` hypotheses, or None.
 
         When no path reaches the grammar's end, pocketsphinx returns the best partial path ("good
         bye" for "goodbye", a prefix of "good bye robot"); a complete sentence is often just behind it.
+        An n-best hypothesis has no segments of its own: the best path's stand in for them.
         """
         best = self._decode("grammar", audio)
         if best is None:
             return None, "none"
-        if self.grammar.accepts(best[0]):
+        if self.grammar.accepts(best.text):
             return best, "grammar"
         logmath = self._decoder.get_logmath()
         for hyp in itertools.islice(self._decoder.nbest(), self.config.nbest):
             if hyp.best_score > 0.0 and self.grammar.accepts(hyp.hypstr):
-                return (hyp.hypstr, float(logmath.log(hyp.best_score))), "nbest"
+                return _Decoded(hyp.hypstr, float(logmath.log(hyp.best_score)), best.segments), "nbest"
         return None, "none"
-
-    def _confidence(self, margin: float) -> float:
-        z = (margin - self.config.margin_midpoint) / self.config.margin_scale
-        return 1.0 / (1.0 + math.exp(-max(min(z, 50.0), -50.0)))
 
     def _known(self, word: str) -> bool:
         return self._decoder.lookup_word(word) is not None
@@ -197,6 +255,15 @@ class SpeechRecognizer:
             raise SpeechRecognitionError(f"pocketsphinx rejected the grammar: {exc}") from None
         finally:
             os.unlink(path)
+
+
+def _unexplained_frames(
+    path: tuple[tuple[str, int, int], ...], phone_loop: tuple[tuple[str, int, int], ...]
+) -> int:
+    """Frames the phone loop hears as speech that ``path`` gives to silence or a filler word."""
+    speech = {f for phone, a, b in phone_loop if not _PHONE_SILENCE.fullmatch(phone) for f in range(a, b + 1)}
+    filled = {f for word, a, b in path if _FILLER.fullmatch(word) for f in range(a, b + 1)}
+    return len(speech & filled)
 
 
 def transcripts(

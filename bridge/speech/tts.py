@@ -46,8 +46,9 @@ class EspeakSpeaker:
     def to_wav(self, text: str, path: Path) -> Path:
         """Write ``text`` as speech to ``path`` (16 kHz mono 16-bit, what the recogniser takes)."""
         raw = _run(self._command(text, "--stdout"), stdin=None)
+        # -D: no dither, so the same text gives the same samples (reproducible tests and calibration).
         _run(
-            ["sox", "-q", "-t", "wav", "-", "-r", str(SAMPLE_RATE), "-c", "1", "-b", "16", str(path)],
+            ["sox", "-q", "-D", "-t", "wav", "-", "-r", str(SAMPLE_RATE), "-c", "1", "-b", "16", str(path)],
             stdin=raw,
         )
         return path

@@ -9,6 +9,8 @@ from pathlib import Path
 import pytest
 
 from bridge.speech.asr import (
+    ConfidenceModel,
+    Evidence,
     SpeechRecognizer,
     Transcript,
     transcribe_source_first,
@@ -16,6 +18,15 @@ from bridge.speech.asr import (
     transcripts,
 )
 from bridge.speech.audio import SAMPLE_RATE, AudioFormatError, WavSink, WavSource, read_wav, write_wav
+from bridge.speech.calibration import (
+    OUT_OF_GRAMMAR_CALIBRATION,
+    OUT_OF_GRAMMAR_HELD_OUT,
+    Observation,
+    Sample,
+    calibration_sets,
+    fit,
+    report,
+)
 from bridge.speech.evaluation import synthesise_utterance, with_noise_floor, word_errors
 from bridge.speech.grammar import SLOT, Grammar, GrammarError
 from bridge.speech.microphone import (
@@ -27,6 +38,7 @@ from bridge.speech.microphone import (
 )
 from bridge.speech.tts import EspeakSpeaker, SpeechOutputError
 from bridge.speech.vad import utterances
+from dialogue.config import DialogueConfig
 
 pytestmark = pytest.mark.skipif(
     shutil.which("espeak-ng") is None or shutil.which("sox") is None, reason="espeak-ng and sox are needed"
@@ -112,12 +124,81 @@ def test_grammar_beats_the_default_language_model(grammar: Grammar, tmp_path: Pa
     assert lm_only.confidence < with_grammar.confidence
 
 
-def test_out_of_grammar_speech_gets_low_confidence(recognizer: SpeechRecognizer, tmp_path: Path) -> None:
-    """Forced onto the nearest grammar sentence (or the LM fallback), the words no longer fit the sound."""
-    said = "please open the window and then close the door"
+THRESHOLD = DialogueConfig().asr_min_confidence
+
+
+@pytest.mark.parametrize(
+    "said",
+    [
+        "please open the window and then close the door",
+        "the quick brown fox jumps over the lazy dog",
+        "sphinx of black quartz judge my vow",
+        "the train leaves at noon",  # forced onto "not really", silence swallowing the rest
+    ],
+)
+def test_out_of_grammar_speech_gets_low_confidence(
+    recognizer: SpeechRecognizer, tmp_path: Path, said: str
+) -> None:
+    """Forced onto a grammar sentence (or the LM fallback), the words no longer fit the sound."""
     heard = transcribe_source_first(recognizer, _say(said, tmp_path))
     assert heard.text != said
-    assert heard.confidence < 0.5, heard
+    assert heard.confidence < THRESHOLD, heard
+
+
+@pytest.mark.parametrize("said", ["hello", "yes"])
+def test_one_word_in_grammar_is_confident(recognizer: SpeechRecognizer, tmp_path: Path, said: str) -> None:
+    """Short utterances heard right are not asked again (before the word-count term: "hello" 0.13)."""
+    heard = transcribe_source_first(recognizer, _say(said, tmp_path))
+    assert heard.text == said
+    assert heard.confidence >= THRESHOLD, heard
+
+
+# --- confidence model and calibration (no audio) -------------------------------------------------------
+
+
+def _evidence(margin: float = -5.0, grammar: bool = True, words: int = 3, unexplained: int = 0) -> Evidence:
+    return Evidence(margin=margin, grammar_path=grammar, words=words, unexplained_frames=unexplained)
+
+
+def test_confidence_falls_with_the_evidence_against_the_transcript() -> None:
+    model = ConfidenceModel()
+    base = model.confidence(_evidence())
+    assert 0.0 < base < 1.0
+    assert model.confidence(_evidence(unexplained=60)) < base  # speech swallowed by silence
+    assert model.confidence(_evidence(grammar=False)) < base  # n-best rescue or LM fallback
+    assert model.confidence(_evidence(margin=-15.0)) < base
+    assert model.confidence(_evidence(words=40)) == model.confidence(_evidence(words=model.max_words))
+
+
+def test_calibration_sets_are_reproducible_and_disjoint(recognizer: SpeechRecognizer) -> None:
+    calibration, held_out = calibration_sets(recognizer.grammar)
+    assert calibration_sets(recognizer.grammar) == (calibration, held_out)
+    assert not {s.text for s in calibration} & {s.text for s in held_out}
+    assert not set(OUT_OF_GRAMMAR_CALIBRATION) & set(OUT_OF_GRAMMAR_HELD_OUT)
+    inside = [s for s in calibration if s.in_grammar]
+    assert inside and all(recognizer.grammar.accepts(s.text) for s in inside)
+    assert sum(len(s.text.split()) <= 2 for s in inside) >= len(inside) // 2
+    assert not any(recognizer.grammar.accepts(s.text) for s in calibration if not s.in_grammar)
+
+
+def _observation(text: str, heard: str, in_grammar: bool, evidence: Evidence | None) -> Observation:
+    return Observation(Sample(text, in_grammar, "en-us", 0), heard, evidence)
+
+
+def test_fit_and_report_separate_right_from_wrong() -> None:
+    right = [_observation("yes", "yes", True, _evidence(margin=-2.0 - i, words=1)) for i in range(4)]
+    right.append(_observation("okay", "ok", True, _evidence(margin=-3.0, words=1)))  # same sound
+    wrong = [
+        _observation("the train", "not really", False, _evidence(margin=-12.0 - i, unexplained=50))
+        for i in range(4)
+    ]
+    wrong.append(_observation("giraffe", "", False, None))  # nothing heard: counts as confidence 0
+    model = fit(right + wrong)
+    figures = report(right + wrong, model, 0.5)
+    assert figures["heard_right"] == 5 and figures["auroc"] == 1.0
+    assert figures["repeat_right_all"] == "0/5" and figures["accept_wrong_all"] == "0/5"
+    with pytest.raises(ValueError, match="heard right and utterances heard wrong"):
+        fit(right)
 
 
 def test_silence_and_noise_give_no_transcript(recognizer: SpeechRecognizer, tmp_path: Path) -> None:

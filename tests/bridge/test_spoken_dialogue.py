@@ -48,8 +48,9 @@ def spoken_session(utterances: list[str], tmp_path: Path) -> Path:
     return path
 
 
-def test_spoken_teaching_turns_reach_the_dialogue(tmp_path: Path) -> None:
-    wav = spoken_session(["hello there", "what objects do you know"], tmp_path)
+def robot_lines(utterances: list[str], tmp_path: Path) -> list[str]:
+    """What the robot says to the spoken utterances, through NLU, memory and dialogue nodes."""
+    wav = spoken_session(utterances, tmp_path)
     robot = Transcript()
     recognizer = SpeechRecognizer(teaching_grammar())
     with open_loopback_pair() as (server, client):
@@ -69,5 +70,17 @@ def test_spoken_teaching_turns_reach_the_dialogue(tmp_path: Path) -> None:
         for node in reversed(nodes):
             node.close()
     assert finished
-    assert robot.lines[0].startswith("Hello!")
-    assert robot.lines[1] == "I don't know any objects yet."
+    return robot.lines
+
+
+def test_spoken_teaching_turns_reach_the_dialogue(tmp_path: Path) -> None:
+    lines = robot_lines(["hello there", "what objects do you know"], tmp_path)
+    assert lines[0].startswith("Hello!")
+    assert lines[1] == "I don't know any objects yet."
+
+
+def test_out_of_grammar_speech_is_asked_again(tmp_path: Path) -> None:
+    """The pangram is forced onto a grammar sentence; its low confidence makes the robot ask to repeat."""
+    lines = robot_lines(["hello", "the quick brown fox jumps over the lazy dog"], tmp_path)
+    assert lines[0].startswith("Hello!")
+    assert lines[1].startswith("Sorry, I didn't catch that.")

@@ -2,13 +2,24 @@
 
 from __future__ import annotations
 
+import io
 import json
 import struct
 
 import numpy as np
 import pytest
+from PIL import Image
 
-from vision.frame import MAGIC, CameraIntrinsics, FrameDecodeError, RGBDFrame, decode_frame, encode_frame
+from vision.frame import (
+    MAGIC,
+    CameraIntrinsics,
+    FrameDecodeError,
+    FrameEncoding,
+    RGBDFrame,
+    decode_frame,
+    downscale,
+    encode_frame,
+)
 
 
 def make_frame(seed: int = 0) -> RGBDFrame:
@@ -63,7 +74,7 @@ def _with_header(header: dict, body: bytes) -> bytes:
                 ),
                 b"\x00" * 7,
             ),
-            "needs 20 bytes",
+            "colour needs 12 bytes",
         ),
         (
             _with_header(
@@ -92,3 +103,62 @@ def test_frame_rejects_misshapen_arrays() -> None:
     k = CameraIntrinsics(width=4, height=3, fx=1, fy=1, cx=1, cy=1)
     with pytest.raises(ValueError, match="colour"):
         RGBDFrame(np.zeros((3, 4), np.uint8), np.zeros((3, 4), np.float32), k)
+
+
+def smooth_frame() -> RGBDFrame:
+    """A frame like a camera's (smooth colour), on which JPEG's loss is small."""
+    k = CameraIntrinsics(width=64, height=48, fx=50.0, fy=50.0, cx=31.5, cy=23.5)
+    v, u = np.indices((48, 64))
+    color = np.stack([u * 4, v * 5, (u + v) * 2], axis=-1).astype(np.uint8)
+    return RGBDFrame(color, make_frame().depth, k, stamp=3.0, frame_id="head")
+
+
+def test_compressed_frames_keep_depth_exactly_and_colour_closely() -> None:
+    frame = smooth_frame()
+    data = encode_frame(frame, FrameEncoding.compressed())
+    assert len(data) < 0.6 * len(encode_frame(frame))
+    back = decode_frame(data)
+    assert back.intrinsics == frame.intrinsics and back.stamp == 3.0
+    assert np.array_equal(back.depth, frame.depth, equal_nan=True)  # PNG depth is lossless
+    assert np.abs(back.color.astype(int) - frame.color).mean() < 3.0
+
+
+def _compressed_parts(frame: RGBDFrame) -> tuple[dict, bytes, bytes]:
+    data = encode_frame(frame, FrameEncoding.compressed())
+    (hlen,) = struct.unpack("<I", data[8:12])
+    header = json.loads(data[12 : 12 + hlen])
+    body = data[12 + hlen :]
+    return header, body[: header["color_bytes"]], body[header["color_bytes"] :]
+
+
+def _png(array: np.ndarray) -> bytes:
+    out = io.BytesIO()
+    Image.fromarray(array).save(out, format="PNG")
+    return out.getvalue()
+
+
+def test_bad_compressed_frames_are_refused_with_the_reason() -> None:
+    header, jpeg, png = _compressed_parts(smooth_frame())
+    cases = {
+        "does not decode": _with_header(header, b"\xff\xd8 not a jpeg" + png),
+        "color_bytes": _with_header({**header, "color_bytes": "12"}, jpeg + png),
+        "colour needs": _with_header({**header, "color_bytes": 10**7}, jpeg + png),
+        "the header says 32x48": _with_header({**header, "width": 32}, jpeg + png),
+        "expected 16-bit PNG": _with_header(header, jpeg + _png(np.zeros((48, 64), np.uint8))),
+        "unknown colour encoding": _with_header({**header, "color_encoding": "webp"}, jpeg + png),
+        "PNG depth does not decode": _with_header(header, jpeg + png[: len(png) // 2]),
+    }
+    for reason, data in cases.items():
+        with pytest.raises(FrameDecodeError, match=reason):
+            decode_frame(data)
+
+
+def test_downscaling_keeps_the_points_where_they_were() -> None:
+    frame = make_frame()
+    small = downscale(frame, 2)
+    assert small.shape == (24, 32) and small.intrinsics.fx == 25.0
+    assert np.array_equal(small.depth, frame.depth[::2, ::2], equal_nan=True)
+    assert np.allclose(small.points(), frame.points()[::2, ::2], equal_nan=True, atol=1e-6)
+    assert np.abs(small.color[0, 0] - np.mean(frame.color[:2, :2], axis=(0, 1))).max() <= 0.5
+    with pytest.raises(ValueError, match="cannot downscale"):
+        downscale(frame, 5)

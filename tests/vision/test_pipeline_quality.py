@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_segment import FLOOR, TABLE, render_scene
+from test_track import PUSHED_TO, pushed_by_a_hand
 
 from vision.frame import CameraIntrinsics, RGBDFrame
 from vision.pipeline import FrameResult, VisionPipeline
@@ -112,6 +114,20 @@ def test_synthetic_views_are_accepted_when_stable(showings) -> None:
         assert len(views) == len(results)
         assert not views[0].accepted and "first view" in views[0].reason
         assert sum(v.accepted for v in views) >= 0.6 * len(views)
+
+
+def test_the_report_says_which_object_is_being_moved() -> None:
+    pipeline = VisionPipeline()
+    results = [pipeline.process(render_scene([TABLE, FLOOR, *b], noise=0.001)) for b in pushed_by_a_hand()]
+    tracked = [[o for o in r.objects if o.track_id is not None] for r in results]
+    assert all(len(objects) == 2 for objects in tracked)
+    pushed = next(o.track_id for o in tracked[-1] if abs(o.centroid[0] - PUSHED_TO) < 0.03)
+    moving = [{o.track_id for o in objects if o.moving} for objects in tracked]
+    assert moving[:10] == [set()] * 10 and moving[12:26] == [{pushed}] * 14 and moving[-6:] == [set()] * 6
+    assert not any(o.moving for r in results for o in r.objects if o.track_id is None)  # the hand
+    assert all(r.focus_id == pushed for r in results[12:26])
+    message = json.loads(json.dumps(results[15].to_json()))["objects"]
+    assert [o["moving"] for o in message] == [o.moving for o in results[15].objects]
 
 
 def test_bad_frames_give_typed_results() -> None:

@@ -107,7 +107,7 @@ def test_reader_skips_unknown_channels_and_bad_frames_with_warnings(
     assert keys == [FRAME_KEY, "speech/in"]
     assert frames == []
     text = caplog.text
-    assert "unknown channel 'robot/battery'" in text and "bytes of pixels" in text and str(path) in text
+    assert "unknown channel 'robot/battery'" in text and "needs 6144 bytes" in text and str(path) in text
     with pytest.raises(RecordingError, match="unknown channel"):
         list(SessionReader(path, strict=True))
 

@@ -161,10 +161,12 @@ def test_huge_cloud_is_subsampled_and_says_so() -> None:
         np.repeat(np.repeat(small.depth, scale, 0), scale, 1),
         big_k,
     )
-    result = segment(frame)
-    assert result.status is SegmentStatus.OK
-    assert any("huge cloud" in note for note in result.notes) and result.stride > 3
+    result = segment(frame)  # the stride follows the focal length: the same spacing in metres
+    assert result.status is SegmentStatus.OK and result.stride == 12 and not result.notes
     assert len(usable(result)) == 1
+    capped = segment(frame, SegmentConfig(max_points=20_000))
+    assert any("huge cloud" in note for note in capped.notes) and capped.stride > 12
+    assert len(usable(capped)) == 1
 
 
 def test_garbage_depth_gives_a_typed_result() -> None:

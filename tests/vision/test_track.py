@@ -1,4 +1,4 @@
-"""Particle-filter tracking on ray-cast sequences: motion, hand contact, occlusion, loss, focus."""
+"""Particle-filter tracking on ray-cast sequences: motion, hand contact, occlusion, loss, focus, moving."""
 
 from __future__ import annotations
 
@@ -7,6 +7,9 @@ from test_segment import FLOOR, TABLE, Box, cube, render_scene
 
 from vision.segment import segment
 from vision.track import ParticleTracker, TrackerConfig, TrackStatus, rotation_about
+
+SKIN = (220, 170, 140)
+STILL_X, PUSHED_FROM, PUSHED_TO = -0.25, 0.05, -0.1
 
 
 def _run(scenes: list[list[Box]], config: TrackerConfig | None = None):
@@ -88,3 +91,30 @@ def test_fingertips_seen_before_their_arm_do_not_stay_a_track() -> None:
     assert {s.track_id for s in history[10][0]} == {1, 2}  # the tips alone look like a new object
     states, focus = history[-1]
     assert [s.track_id for s in states] == [1] and focus == 1
+
+
+def pushed_by_a_hand() -> list[list[Box]]:
+    """Two cubes; an arm reaching in from the right pushes one 15 cm left (frames 10-19), holds it
+    still (20-25) and withdraws; the other never moves. 38 frames."""
+    still = cube(STILL_X, 0.05, 0.07)
+    xs = [PUSHED_FROM] * 10 + list(np.linspace(PUSHED_FROM, PUSHED_TO, 11)[1:]) + [PUSHED_TO] * 18
+    scenes = []
+    for i, x in enumerate(xs):
+        pushed = cube(float(x), -0.05, 0.07, (30, 30, 220))
+        arm: Box = ((float(x) + 0.035, -0.08, 0.02), (0.8, 0.06, 0.04), SKIN)
+        scenes.append([still, pushed, arm] if 10 <= i < 26 else [still, pushed])
+    return scenes
+
+
+def test_the_object_a_hand_moves_is_moving_and_the_other_is_not() -> None:
+    history = _run(pushed_by_a_hand())
+    first = history[0][0]
+    pushed = next(s.track_id for s in first if abs(s.position[0] - PUSHED_FROM) < 0.03)
+    still = next(s.track_id for s in first if abs(s.position[0] - STILL_X) < 0.03)
+    assert {s.track_id for states, _ in history for s in states} == {pushed, still}
+    moving = [{s.track_id for s in states if s.moving} for states, _ in history]
+    assert moving[:10] == [set()] * 10  # both standing: neither is moving
+    assert moving[12:26] == [{pushed}] * 14  # pushed, then held still for 6 frames: still "moving"
+    assert moving[-6:] == [set()] * 6  # a window after it stopped it is still again
+    assert all(still not in m for m in moving)
+    assert all(focus == pushed for _, focus in history[12:])  # the focus stays with it once it stops
