@@ -25,6 +25,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
     serve.add_argument(
         "--nodes", default="all", help="comma-separated: camera,vision,memory,nlu,dialogue,echo, or 'all'"
     )
+    serve.add_argument("--record", type=Path, metavar="FILE.mcap", help="record the session")
     add_service_arguments(serve)
     add_network_arguments(serve)
     serve.set_defaults(func=_serve)
@@ -89,7 +90,7 @@ def _serve(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(exc, file=sys.stderr)
         return 2
-    run_nodes(settings_from(args), built)
+    run_nodes(settings_from(args), built, record=args.record)
     return 0
 
 

@@ -4,17 +4,22 @@ from __future__ import annotations
 
 import json
 import queue
+import signal
 import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
+import numpy as np
 import pytest
 import zenoh
 
 from bridge import protocol
 from bridge.config import ZenohSettings
 from bridge.node import watch_alive
+from vision.frame import decode_header
+from vision.recording import SessionReader
 
 ROBOT = "testbot"
 
@@ -70,3 +75,37 @@ def test_echo_across_processes_survives_malformed_payload(echo_process: str) -> 
         session.put(speech_in, protocol.dumps(said.to_json()))
         assert heard.get(timeout=10)["text"] == "You said: What is this?"
         assert heard.empty() and errors.empty()
+
+
+def test_serve_records_what_a_compressed_low_resolution_camera_publishes(tmp_path: Path) -> None:
+    """``serve --record``: the camera's 320x240 JPEG+PNG frames land in MCAP, and decode again."""
+    recording = tmp_path / "served.mcap"
+    command = [
+        *(sys.executable, "-m", "bridge.cli", "serve", "--nodes", "camera", "--scene", "synthetic:mug"),
+        *("--rate", "10", "--camera-downscale", "2", "--camera-compressed", "--record", str(recording)),
+    ]
+    proc = subprocess.Popen(command, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and _size(recording) < 400_000:  # a few compressed frames
+            time.sleep(0.5)
+            assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+    assert proc.returncode == 0
+    frames = list(SessionReader(recording).records({"camera/rgbd"}))
+    assert len(frames) >= 2
+    header = decode_header(frames[0].payload)
+    assert (header["width"], header["height"], header["color_encoding"], header["depth_encoding"]) == (
+        320,
+        240,
+        "jpeg",
+        "png",
+    )
+    frame = frames[0].frame()
+    assert frame.intrinsics.fx == 262.5 and np.isfinite(frame.depth).mean() > 0.5
+
+
+def _size(path: Path) -> int:
+    return path.stat().st_size if path.exists() else 0
