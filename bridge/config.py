@@ -46,11 +46,16 @@ class ZenohSettings:
     def from_args(
         cls, *, listen: list[str] | None, connect: list[str] | None, **kwargs: object
     ) -> ZenohSettings:
-        """Settings from CLI flags; ``--connect`` alone means: do not listen on a port of our own."""
+        """Settings from CLI flags. ``--connect`` alone means: do not listen on a port of our own, so
+        the session is a Zenoh *client*, whose traffic all goes through what it connects to. (A peer
+        without a listener is unreachable for the other peers, and a router does not forward between
+        peers, so two such peers on one router would never hear each other: measured, 0 of 80.)"""
         settings = cls(**kwargs)  # type: ignore[arg-type]
         if connect:
             settings.connect = list(connect)
             settings.listen = list(listen or [])
+            if not listen:
+                settings.mode = "client"
         elif listen:
             settings.listen = list(listen)
         return settings

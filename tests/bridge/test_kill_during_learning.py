@@ -1,0 +1,174 @@
+"""Kill -9 a node during a learning episode: the others go on, the user is told, what was learned
+before stays, and after the node restarts the episode can be repeated.
+
+Every component runs as ``apprentice serve --nodes X`` in its own process (camera, vision, NLU,
+memory), the dialogue node in this one, which is also the Zenoh router the others connect to; the
+user speaks on ``speech/in`` as the typed console does.
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from bridge import protocol
+from bridge.config import ZenohSettings
+from bridge.node import request, wait_alive
+from bridge.nodes.dialogue import DialogueNode
+
+ROBOT = "killtest"
+SERVE = [sys.executable, "-m", "bridge.cli", "serve", "--robot", ROBOT]
+DOWN = "Sorry, I can't do that right now: my {} is not working."
+OPTIONS = {
+    "camera": ["--scene", "synthetic:empty", "--rate", "10"],
+    "vision": [],
+    "nlu": ["--nlu", "builtin"],
+    "memory": [],
+}
+
+
+class Robot:
+    """The robot's components, one process each, and a user who talks to its dialogue node."""
+
+    def __init__(self, session: zenoh.Session, endpoint: str, memory: Path) -> None:
+        self.session, self.endpoint, self.memory = session, endpoint, memory
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self.heard: queue.Queue[str] = queue.Queue()
+        self.collected: queue.Queue[int] = queue.Queue()
+        session.declare_subscriber(
+            protocol.key(ROBOT, protocol.SPEECH_OUT),
+            lambda s: self.heard.put(json.loads(s.payload.to_bytes())["text"]),
+        )
+        session.declare_subscriber(
+            protocol.key(ROBOT, protocol.VISION_PROGRESS),
+            lambda s: self.collected.put(int(json.loads(s.payload.to_bytes())["collected"])),
+        )
+
+    def start(self, component: str) -> None:
+        extra = ["--memory", str(self.memory)] if component == "memory" else []
+        command = [*SERVE, "--nodes", component, "--connect", self.endpoint, *OPTIONS[component], *extra]
+        self.procs[component] = subprocess.Popen(command, stderr=subprocess.DEVNULL)
+        assert wait_alive(self.session, ROBOT, component, timeout=120), f"{component} did not come up"
+
+    def kill(self, component: str) -> None:
+        proc = self.procs.pop(component)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+
+    def show(self, scene: str) -> None:
+        request(self.session, protocol.key(ROBOT, protocol.CAMERA_SCENE), {"scene": scene}, 60.0)
+
+    def say(self, text: str) -> None:
+        message = protocol.SpeechIn(text, stamp=time.time())
+        self.session.put(protocol.key(ROBOT, protocol.SPEECH_IN), protocol.dumps(message.to_json()))
+
+    def hear(self, *expected: str, timeout: float = 60.0, skipping: int = 0) -> None:
+        """The robot says one of ``expected`` next (after at most ``skipping`` other lines)."""
+        lines = []
+        for _ in range(skipping + 1):
+            lines.append(self.heard.get(timeout=timeout))
+            if lines[-1] in expected:
+                return
+        raise AssertionError(f"expected {expected}, heard {lines}")
+
+    def views_collected(self, count: int, timeout: float = 60.0) -> None:
+        deadline = time.monotonic() + timeout
+        while self.collected.get(timeout=max(0.1, deadline - time.monotonic())) < count:
+            pass
+
+    def labels(self) -> list[str]:
+        reply = request(self.session, protocol.key(ROBOT, protocol.MEMORY_LABELS), {}, 30.0)
+        return sorted(item["label"] for item in reply["labels"])
+
+    def teach(self, label: str) -> None:
+        self.say(f"This is a {label}.")
+        self.hear(f"Did you say {label}?")
+        self.say("Yes.")
+        self.hear(f"Ok, could you show me the {label}?")
+        self.hear(f"I finished learning the {label}.")
+
+    def quiet(self, seconds: float = 1.0) -> None:
+        """Until the robot has said nothing for ``seconds`` (what follows starts afresh)."""
+        try:
+            while True:
+                self.heard.get(timeout=seconds)
+        except queue.Empty:
+            pass
+
+    def close(self) -> None:
+        for proc in self.procs.values():
+            proc.terminate()
+        for proc in self.procs.values():
+            proc.wait(timeout=20)
+
+
+@pytest.fixture(scope="module")
+def robot(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Robot]:
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    memory = tmp_path_factory.mktemp("kill") / "memory.sqlite"
+    # This process is the router the others connect to (peers do not route between other peers).
+    with zenoh.open(ZenohSettings(mode="router", listen=[endpoint], robot=ROBOT).to_zenoh()) as session:
+        robot = Robot(session, endpoint, memory)
+        dialogue = DialogueNode(session, ROBOT)
+        try:
+            for component in OPTIONS:
+                robot.start(component)
+            dialogue.start()
+            robot.show("synthetic:banana")
+            robot.teach("banana")
+            yield robot
+        finally:
+            dialogue.close()
+            robot.close()
+
+
+def test_vision_killed_while_collecting_views(robot: Robot) -> None:
+    robot.show("synthetic:mug")
+    robot.say("This is a mug.")
+    robot.hear("Did you say mug?")
+    robot.say("Yes.")
+    robot.hear("Ok, could you show me the mug?")
+    robot.views_collected(3)
+    robot.kill("vision")
+    # Whichever the manager learns first: the collection failing, or vision's liveliness going.
+    robot.hear("My vision is not working right now.", DOWN.format("vision"), timeout=20)
+    assert robot.labels() == ["banana"]  # nothing of the broken episode, everything before it
+
+    robot.start("vision")
+    robot.hear("My vision is working again.", skipping=2)
+    robot.quiet()
+    robot.teach("mug")
+    assert robot.labels() == ["banana", "mug"]
+
+
+def test_nlu_killed_while_the_robot_waits_for_an_answer(robot: Robot) -> None:
+    robot.show("synthetic:cup")
+    robot.quiet()
+    robot.say("This is a cup.")
+    robot.hear("Did you say cup?")
+    robot.kill("nlu")
+    robot.hear("My language understanding is not working right now.", timeout=20)
+    robot.say("Yes.")
+    robot.hear(DOWN.format("language understanding"))
+
+    robot.start("nlu")
+    robot.hear("My language understanding is working again.", skipping=2)
+    robot.quiet()
+    robot.teach("cup")  # said again from the start, whether or not the question timed out meanwhile
+    assert "cup" in robot.labels()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
