@@ -10,13 +10,16 @@ The object detector (RACE's OD) matches each segmented cluster with the tracks b
 the cluster's points inside a track's predicted bounding box (or of the track's points inside the
 cluster's box, whichever is larger, so a hand holding the object does not dilute the match). The track's
 shape is aligned to what it matched by a 6-DoF ICP (tilts in the hand). A clean match (no flags, and
-nearly every point explained by the shape) re-anchors the track and refreshes its shape; otherwise the
-aligned shape stands for the object. Unmatched clean clusters start new tracks unless they belong to a
-hand (reaching in, or right next to something that does); a track without support for ``max_missing``
-frames is reported lost and dropped, and a later cluster there becomes a new track.
+nearly every point explained by the shape) that also covers the shape (the object seen whole) re-anchors
+the track and refreshes its shape; a clean part (the rest hidden) leaves the filter's pose and the shape
+as they are; otherwise the aligned shape stands for the object. Unmatched clean clusters start new tracks
+unless they belong to a hand (reaching in, or right next to something that does); a track without
+support for ``max_missing`` frames is reported lost and dropped, and a later cluster there becomes a new
+track.
 
-A track is *moving* when its path over the last ``motion_window`` frames is at least ``min_motion``; the
-object of interest is the moving track that moved most, else the previous one, else the largest.
+A track is *moving* when the positions at which it was seen whole over the last ``motion_window`` frames
+lie at least ``min_motion`` apart; the object of interest is the moving track that moved most, else the
+previous one, else the largest.
 """
 
 from __future__ import annotations
@@ -62,6 +65,7 @@ class TrackerConfig:
     confirm_frames: int = 3  # a track this young that a hand reaches is dropped (it was the hand)
     max_unexplained: float = 0.4  # share of a cluster's points the object's shape cannot explain
     max_unexplained_near_hand: float = 0.15  # the same when a hand reaches in next to the cluster
+    min_cover: float = 0.85  # share of the shape's points a cluster covers for the object to be seen whole
     max_growth: float = 1.6  # a matched cluster this much larger than the model has something attached
     box_margin: float = 0.03
     motion_window: int = 10
@@ -79,7 +83,7 @@ class TrackState:
     yaw: float
     points: FloatArray  # the object's points this frame (camera frame)
     visible: float  # share of model points matched in the scene
-    motion: float  # path length over the motion window, metres
+    motion: float  # metres between the farthest two positions seen whole in the motion window
     candidate: int | None = None  # index into the frame's candidates
     clean: bool = False  # the matched cluster is the object alone (its points and mask are the object's)
     colors: FloatArray | None = None  # (N, 3) in [0, 1] for ``points`` when they come from the model
@@ -276,10 +280,16 @@ class ParticleTracker:
         clean = cand is not None and self._is_clean(track, cand, before, near_hand)
         aligned = before if clean else self._refine(before, cand.points if cand is not None else scene)
         clean = clean or (cand is not None and self._is_clean(track, cand, aligned, near_hand))
+        evidence = cKDTree(cand.points) if cand is not None else tree
+        whole = evidence is not None and self._covered(aligned, evidence) >= cfg.min_cover
         colors: FloatArray | None = None
         if clean and cand is not None:
-            self._reanchor(track, cand, estimate)
-            points, visible = cand.points, 1.0
+            points = cand.points
+            # Only the whole object re-anchors: the centroid of a part (the rest hidden by an arm) is not
+            # the object's, and a part is no shape to keep; the filter's pose and the shape stand.
+            if whole:
+                self._reanchor(track, cand, estimate)
+                visible = 1.0
         else:
             # A hand holds it, or nothing matched: the aligned shape stands for the object.
             points, colors = aligned, track.shape_colors
@@ -287,7 +297,7 @@ class ParticleTracker:
             track.particles[:, :3] += shift
             estimate[:3] += shift
         status = self._bookkeep(
-            track, estimate, previous, seen=cand is not None or visible >= cfg.min_visible
+            track, estimate, previous, seen=cand is not None or visible >= cfg.min_visible, whole=whole
         )
         if status is TrackStatus.TRACKING and cand is None:
             status = TrackStatus.OCCLUDED
@@ -315,7 +325,12 @@ class ParticleTracker:
         track.model, track.colors = self._subsample(track.shape, cand.colors)
 
     def _bookkeep(
-        self, track: _Track, estimate: npt.NDArray[np.float64], previous: npt.NDArray[np.float64], seen: bool
+        self,
+        track: _Track,
+        estimate: npt.NDArray[np.float64],
+        previous: npt.NDArray[np.float64],
+        seen: bool,
+        whole: bool,
     ) -> TrackStatus:
         """Velocity, motion history and missing count; LOST after too many frames unseen."""
         cfg = self.config
@@ -324,7 +339,9 @@ class ParticleTracker:
         track.missing = 0 if seen else track.missing + 1
         track.velocity = cfg.velocity_damping * (estimate - previous) if seen else np.zeros(4)
         track.velocity[3] = 0.0  # yaw is not re-measured on re-anchoring: its differences are noise
-        track.history.append(estimate.copy())
+        # Motion counts only where the object is seen whole: a hidden part leaves the pose to the filter,
+        # which wanders (or follows an arm passing over the object); the object stays where last seen.
+        track.history.append(estimate.copy() if whole else track.history[-1].copy())
         while len(track.history) > cfg.motion_window:
             track.history.popleft()
         return TrackStatus.LOST if track.missing > cfg.max_missing else TrackStatus.TRACKING
@@ -346,6 +363,11 @@ class ParticleTracker:
             return shape
         src.transform(reg.transformation)
         return np.asarray(src.points, np.float32)
+
+    def _covered(self, shape: FloatArray, points: cKDTree) -> float:
+        """Share of the shape's points the cluster has a point near: low when part of the object is hidden."""
+        dist, _ = points.query(shape, k=1, distance_upper_bound=self.config.inlier_distance)
+        return float(np.isfinite(dist).mean())
 
     def _is_clean(self, track: _Track, cand: Candidate, aligned: FloatArray, near_hand: bool) -> bool:
         """The cluster is the object alone: not reaching in, not cut, nothing attached the shape lacks.
@@ -407,14 +429,18 @@ class ParticleTracker:
             self.focus_id = max(alive, key=lambda s: len(s.points)).track_id
 
     def _mark_moving(self, alive: list[TrackState]) -> None:
-        """``moving``: a path of at least ``min_motion`` over the last ``motion_window`` frames.
+        """``moving``: seen whole at places ``min_motion`` apart within the last ``motion_window`` frames.
 
-        The path is summed over the whole window, so an object stays moving for up to one window
+        The extent is taken over the whole window, so an object stays moving for up to one window
         (10 frames, 0.7 s at 15 Hz) after it stops: a user who lifts an object and holds it up for a
         moment still means it, and the flag does not flicker between the strokes of a showing; an object
-        put down goes still within that time. A track younger than the window has no motion history worth
-        comparing (its first frames re-anchor on a cluster still taking shape, or it is fingertips): it
-        is not moving while an older track is in view, so the flag always agrees with the focus.
+        put down goes still within that time. The extent, not the path: the frame-to-frame jitter of a
+        standing object's centroid (1-4 mm) sums to 1.5-3 cm over a path of 10 frames. Only where the
+        object is seen whole (``min_cover``): an arm passing over or next to a standing object hides part
+        of it, and the pose of what is left wanders with the arm. A track younger than the window has no
+        motion history worth comparing (its first frames re-anchor on a cluster still taking shape, or it
+        is fingertips): it is not moving while an older track is in view, so the flag always agrees with
+        the focus.
         """
         window = self.config.motion_window
         settled = [s for s in alive if len(self._tracks[s.track_id].history) >= window]
@@ -425,8 +451,8 @@ class ParticleTracker:
 def _motion(track: _Track) -> float:
     if len(track.history) < 2:
         return 0.0
-    steps = np.diff(np.array(track.history)[:, :3], axis=0)
-    return float(np.linalg.norm(steps, axis=1).sum())
+    positions = np.array(track.history)[:, :3]
+    return float(np.linalg.norm(positions[:, None] - positions[None], axis=2).max())
 
 
 def _tuple(v: npt.NDArray[np.floating]) -> tuple[float, float, float]:
