@@ -85,10 +85,10 @@ class CameraNode(Node):
 
     def _open(self, scene: str) -> Iterator[RGBDFrame]:
         if not scene.startswith(FINITE_KINDS):
-            return _play_once(open_source(scene))
+            return _play_once(open_source(scene), self.downscale)
         showing = self._cache.get(scene)
         if showing is None:
-            showing = self._cache[scene] = Showing(open_source(scene))
+            showing = self._cache[scene] = Showing(open_source(scene), self.downscale)
             while len(self._cache) > CACHED_SCENES:
                 self._cache.popitem(last=False)
         self._cache.move_to_end(scene)
@@ -143,7 +143,6 @@ class CameraNode(Node):
                 log.info("camera source %s ended", self._scene)
                 self.stopping.wait(self.period)
                 continue
-            frame = downscale(frame, self.downscale)
             frame.stamp = time.time()
             try:
                 self._publisher.put(encode_frame(frame, self.encoding))
@@ -162,8 +161,10 @@ class Showing:
     """A short source's frames, rendered (or read) once and looped: a showing switched away from
     part-way is rendered on from where it stopped when shown again, so no frame is rendered twice."""
 
-    def __init__(self, source: Source) -> None:
+    def __init__(self, source: Source, factor: int = 1) -> None:
+        """``factor``: frames are kept downscaled by it, so a looped showing is downscaled once."""
         self._source = source
+        self._factor = factor
         self._frames = source.frames()
         self._kept: list[RGBDFrame] = []
         self._ended = False
@@ -177,9 +178,8 @@ class Showing:
                     self._ended = True
                     self._source.close()
                 else:  # without the ground-truth metadata, which never goes on the wire
-                    self._kept.append(
-                        RGBDFrame(frame.color, frame.depth, frame.intrinsics, frame.stamp, frame.frame_id)
-                    )
+                    bare = RGBDFrame(frame.color, frame.depth, frame.intrinsics, frame.stamp, frame.frame_id)
+                    self._kept.append(downscale(bare, self._factor))
             return self._kept[i] if i < len(self._kept) else None
 
     def play(self) -> Iterator[RGBDFrame]:
@@ -193,6 +193,7 @@ class Showing:
             i += 1
 
 
-def _play_once(source: Source) -> Iterator[RGBDFrame]:
+def _play_once(source: Source, factor: int) -> Iterator[RGBDFrame]:
     with source:
-        yield from source.frames()
+        for frame in source.frames():
+            yield downscale(frame, factor)
