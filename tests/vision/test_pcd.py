@@ -140,13 +140,76 @@ def test_corrupt_compressed_data(tmp_path: Path) -> None:
         read_pcd(path)
 
 
-def test_unorganised_cloud_is_refused(tmp_path: Path) -> None:
+def test_unorganised_cloud_is_projected(tmp_path: Path) -> None:
+    """A HEIGHT 1 cloud is no longer refused: it is z-buffered into a virtual image and says so."""
     pts, rgb = _organised_cloud()
     path = _write(tmp_path / "u.pcd", "binary", pts, rgb)
     raw = path.read_bytes().replace(b"WIDTH 32\nHEIGHT 24", b"WIDTH 768\nHEIGHT 1")
     path.write_bytes(raw)
-    with pytest.raises(PCDError, match="not organised"):
+    frame = read_pcd(path)
+    assert frame.metadata["virtual_pixels"] is True
+    assert np.isfinite(frame.depth).sum() > 0.8 * np.isfinite(pts[..., 2]).sum()
+    valid = np.isfinite(frame.depth)
+    back = frame.points()[valid]
+    # Every projected pixel holds one of the file's points (to a pixel's rounding).
+    nearest = np.abs(back[:, None, 2] - pts[np.isfinite(pts[..., 2])][None, :, 2]).min(axis=1)
+    assert nearest.max() < 1e-6
+
+
+def test_flat_stored_sensor_image_is_reshaped(tmp_path: Path) -> None:
+    """640x480 points stored with HEIGHT 1 that fit a pinhole are read back as the organised image."""
+    k = CameraIntrinsics.default()
+    v, u = np.indices((480, 640), dtype=np.float32)
+    z = 1.0 + 0.001 * v
+    pts = np.stack([(u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z], axis=-1).astype(np.float32)
+    rgb = np.zeros((480, 640, 3), np.uint8)
+    path = _write(tmp_path / "flat.pcd", "binary", pts, rgb)
+    path.write_bytes(path.read_bytes().replace(b"WIDTH 640\nHEIGHT 480", b"WIDTH 307200\nHEIGHT 1"))
+    frame = read_pcd(path)
+    assert frame.shape == (480, 640) and "virtual_pixels" not in frame.metadata
+    assert abs(frame.intrinsics.fx - 525.0) < 0.1
+
+
+def test_device_file_is_refused_without_reading(tmp_path: Path) -> None:
+    """F11: pcd:/dev/zero grew memory without bound; only regular files are read."""
+    for path in (Path("/dev/zero"), tmp_path):
+        if not path.exists():
+            continue
+        with pytest.raises(PCDError, match="not a regular file") as info:
+            read_pcd(path)
+        assert str(path) in str(info.value)
+
+
+def test_file_over_the_size_cap_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import vision.sources.pcd as pcd
+
+    pts, rgb = _organised_cloud()
+    path = _write(tmp_path / "big.pcd", "binary", pts, rgb)
+    monkeypatch.setattr(pcd, "MAX_FILE_BYTES", 1000)
+    with pytest.raises(PCDError, match="more than the 1000") as info:
         read_pcd(path)
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize("data", ["binary", "binary_compressed", "ascii"])
+def test_huge_count_names_the_file(tmp_path: Path, data: str) -> None:
+    """F11: COUNT 1 1 1000000000 gave an error without the file name; now a PCDError naming it."""
+    pts, rgb = _organised_cloud()
+    path = _write(tmp_path / "count.pcd", data, pts, rgb)
+    path.write_bytes(path.read_bytes().replace(b"COUNT 1 1 1 1", b"COUNT 1 1 1000000000 1"))
+    with pytest.raises(PCDError, match="COUNT") as info:
+        read_pcd(path)
+    assert str(path) in str(info.value)
+
+
+def test_header_larger_than_the_file_is_refused(tmp_path: Path) -> None:
+    pts, rgb = _organised_cloud()
+    path = _write(tmp_path / "lie.pcd", "binary", pts, rgb)
+    raw = path.read_bytes().replace(b"WIDTH 32\nHEIGHT 24", b"WIDTH 3200\nHEIGHT 2400")
+    path.write_bytes(raw.replace(b"POINTS 768", b"POINTS 7680000"))
+    with pytest.raises(PCDError, match="truncated binary data") as info:
+        read_pcd(path)
+    assert str(path) in str(info.value)
 
 
 @pytest.mark.parametrize(

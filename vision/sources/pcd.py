@@ -1,4 +1,4 @@
-"""Read organised PCL ``.pcd`` files (ASCII, binary, binary_compressed) into an :class:`RGBDFrame`.
+"""Read PCL ``.pcd`` files (organised or not) (ASCII, binary, binary_compressed) into an :class:`RGBDFrame`.
 
 PCL's organised clouds (640x480 from a Kinect/Xtion or a stereo rig) keep one point per pixel, NaN where
 the sensor saw nothing, so they carry the image structure the pipeline needs. A PCD file, however, has
@@ -14,6 +14,7 @@ The fit residual is reported in ``metadata["pinhole_rms_px"]`` and the file's ow
 from __future__ import annotations
 
 import logging
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +29,12 @@ _TYPES = {("F", 4): "<f4", ("F", 8): "<f8", ("U", 1): "u1", ("U", 2): "<u2", ("U
 _TYPES.update({("I", 1): "i1", ("I", 2): "<i2", ("I", 4): "<i4", ("U", 8): "<u8", ("I", 8): "<i8"})
 _MAX_HEADER_LINES = 64
 _MAX_POINTS = 4096 * 4096
+# A file bigger than this is refused before it is read: a 4096x4096 binary x y z rgb cloud is 256 MiB,
+# and a spec such as pcd:/dev/zero must not grow a node's memory without bound (issue 17, F11).
+MAX_FILE_BYTES = 512 * 1024 * 1024
+_MAX_COUNT = 4096  # values per field and point; PCL's largest descriptors (FPFH 33, VFH 308) fit
+# Widths an unorganised (HEIGHT 1) cloud of exactly w*h points is tried as, before it is projected.
+_SENSOR_WIDTHS = ((640, 480), (320, 240), (1280, 960), (1280, 1024), (512, 424), (1920, 1080))
 
 
 class PCDError(ValueError):
@@ -57,16 +64,54 @@ class PCDHeader:
 
 
 def read_pcd(path: str | Path) -> RGBDFrame:
-    """Read an organised PCD file (fields x y z and optionally rgb/rgba) as an RGB-D frame."""
+    """Read a PCD file (fields x y z, optionally rgb/rgba and label) as an RGB-D frame.
+
+    An organised cloud maps point to pixel directly. An unorganised one (HEIGHT 1) is first tried as a
+    sensor image stored flat (640x480, ...: kept when its points fit a pinhole camera); otherwise it is
+    projected through an assumed 525-pixel pinhole into a virtual image (nearest point per pixel), and
+    ``metadata["virtual_pixels"]`` says that its pixel boxes are not a real camera's. A ``label`` field
+    is kept as ``metadata["labels"]`` (int64, image-shaped) for scoring.
+    """
     path = Path(path)
+    raw = _read_regular(path)
+    header, body = _split_header(path, raw)
+    _check_size(path, header, len(body))
+    records = _decode_body(path, header, body)
+    points, rgb, labels = _columns(path, header, records)
+    if header.height == 1:
+        return _unorganised_frame(path, points[0], None if rgb is None else rgb[0], labels)
+    return _to_frame(path, points, rgb, labels)
+
+
+def _read_regular(path: Path) -> bytes:
+    """The bytes of a regular file of at most MAX_FILE_BYTES: never a device, a pipe or a directory."""
     try:
-        raw = path.read_bytes()
+        info = path.stat()
     except OSError as exc:
         raise PCDError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    header, body = _split_header(path, raw)
-    records = _decode_body(path, header, body)
-    points, rgb = _columns(path, header, records)
-    return _to_frame(path, header, points, rgb)
+    if not stat.S_ISREG(info.st_mode):
+        raise PCDError(f"{path}: not a regular file (a device, pipe or directory is never read)")
+    if info.st_size > MAX_FILE_BYTES:
+        raise PCDError(f"{path}: {info.st_size} bytes, more than the {MAX_FILE_BYTES} a PCD may have")
+    try:
+        with path.open("rb") as handle:
+            return handle.read(MAX_FILE_BYTES + 1)[:MAX_FILE_BYTES]
+    except OSError as exc:
+        raise PCDError(f"{path}: cannot read ({exc.strerror or exc})") from None
+
+
+def _check_size(path: Path, header: PCDHeader, body_bytes: int) -> None:
+    """The header must describe data that can be in the file: refuse before allocating anything."""
+    itemsize = sum(s * c for s, c in zip(header.sizes, header.counts, strict=False))
+    need = header.points * itemsize
+    if header.data == "binary" and need > body_bytes:
+        raise PCDError(
+            f"{path}: truncated binary data ({body_bytes} of {need} bytes for {header.points} points)"
+        )
+    if header.data == "ascii" and header.points * sum(header.counts) * 2 > body_bytes + 1:
+        raise PCDError(f"{path}: truncated ASCII data ({body_bytes} bytes for {header.points} points)")
+    if header.data == "binary_compressed" and need > MAX_FILE_BYTES:
+        raise PCDError(f"{path}: {header.points} points of {itemsize} bytes exceed the size limit")
 
 
 def lzf_decompress(data: bytes | memoryview, expected: int) -> bytes:
@@ -137,6 +182,8 @@ def _parse_header(path: Path, entries: dict[str, list[str]]) -> PCDHeader:
         sizes = tuple(int(s) for s in entries["SIZE"])
         types = tuple(t.upper() for t in entries["TYPE"])
         counts = tuple(int(c) for c in entries.get("COUNT", ["1"] * len(fields)))
+        if any(not 1 <= c <= _MAX_COUNT for c in counts):
+            raise ValueError(f"COUNT {' '.join(entries['COUNT'])}: each must be 1..{_MAX_COUNT}")
         width, height = int(entries["WIDTH"][0]), int(entries["HEIGHT"][0])
         points = int(entries.get("POINTS", [str(width * height)])[0])
         data = entries["DATA"][0].lower()
@@ -152,9 +199,7 @@ def _parse_header(path: Path, entries: dict[str, list[str]]) -> PCDHeader:
     for name in ("x", "y", "z"):
         if name not in fields:
             raise PCDError(f"{path}: no {name} field (fields: {' '.join(fields)})")
-    if height <= 1:
-        raise PCDError(f"{path}: cloud is not organised (HEIGHT {height}); an image-shaped cloud is needed")
-    if width <= 0 or width * height != points or points > _MAX_POINTS:
+    if height < 1 or width <= 0 or width * height != points or points > _MAX_POINTS:
         raise PCDError(f"{path}: WIDTH {width} x HEIGHT {height} does not match POINTS {points}")
     return PCDHeader(fields, sizes, types, counts, width, height, points, data)
 
@@ -220,9 +265,10 @@ def _decode_ascii(path: Path, header: PCDHeader, body: bytes) -> np.ndarray:
 
 def _columns(
     path: Path, header: PCDHeader, records: np.ndarray
-) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.uint8] | None]:
+) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.uint8] | None, npt.NDArray[np.int64] | None]:
     def field(name: str) -> np.ndarray:
-        return records[f"{name}__{header.fields.index(name)}"]
+        column = records[f"{name}__{header.fields.index(name)}"]
+        return column if column.ndim == 1 else column[:, 0]
 
     points = np.stack([field(c).astype(np.float32) for c in ("x", "y", "z")], axis=-1)
     rgb = None
@@ -233,15 +279,83 @@ def _columns(
                 np.uint8
             )
             break
-    return points.reshape(header.height, header.width, 3), (
-        None if rgb is None else rgb.reshape(header.height, header.width, 3)
+    labels = None
+    if "label" in header.fields:
+        labels = field("label").astype(np.int64).reshape(header.height, header.width)
+    return (
+        points.reshape(header.height, header.width, 3),
+        None if rgb is None else rgb.reshape(header.height, header.width, 3),
+        labels,
     )
 
 
-def _to_frame(
-    path: Path, header: PCDHeader, points: npt.NDArray[np.float32], rgb: npt.NDArray[np.uint8] | None
+def _unorganised_frame(
+    path: Path,
+    points: npt.NDArray[np.float32],
+    rgb: npt.NDArray[np.uint8] | None,
+    labels: npt.NDArray[np.int64] | None,
 ) -> RGBDFrame:
-    h, w = header.height, header.width
+    """A HEIGHT 1 cloud: a flat-stored sensor image when its points fit a pinhole, else a projection."""
+    n = len(points)
+    for w, h in _SENSOR_WIDTHS:
+        if w * h != n:
+            continue
+        grid = points.reshape(h, w, 3)
+        valid = np.isfinite(grid).all(axis=-1) & (grid[..., 2] > 0)
+        if valid.sum() >= 10 and estimate_intrinsics(grid, valid)[1] < 0.5:
+            frame = _to_frame(
+                path,
+                grid,
+                None if rgb is None else rgb.reshape(h, w, 3),
+                None if labels is None else labels.reshape(h, w),
+            )
+            frame.metadata["notes"] = [f"unorganised cloud stored flat: read as a {w}x{h} image"]
+            return frame
+    return _projected_frame(path, points, rgb, labels)
+
+
+def _projected_frame(
+    path: Path,
+    points: npt.NDArray[np.float32],
+    rgb: npt.NDArray[np.uint8] | None,
+    labels: npt.NDArray[np.int64] | None,
+) -> RGBDFrame:
+    """Z-buffer the points through a virtual 525-pixel pinhole sized to their extent (nearest wins)."""
+    valid = np.isfinite(points).all(axis=-1) & (points[:, 2] > 0.05)
+    if valid.sum() < 10:
+        raise PCDError(f"{path}: fewer than 10 valid points in front of the camera")
+    p = points[valid]
+    f = CameraIntrinsics.default().fx
+    u, v = f * p[:, 0] / p[:, 2], f * p[:, 1] / p[:, 2]
+    lo_u, lo_v = np.floor(u.min()), np.floor(v.min())
+    w, h = int(u.max() - lo_u) + 2, int(v.max() - lo_v) + 2
+    if w * h > _MAX_POINTS:
+        raise PCDError(f"{path}: the unorganised cloud spans {w}x{h} pixels of a 525 px camera: too wide")
+    k = CameraIntrinsics(w, h, f, f, float(-lo_u), float(-lo_v))
+    col, row = np.rint(u - lo_u).astype(np.int64), np.rint(v - lo_v).astype(np.int64)
+    order = np.argsort(-p[:, 2])  # far first: the nearest point of a pixel is written last and wins
+    pixel = row[order] * w + col[order]
+    depth = np.full(h * w, np.nan, np.float32)
+    depth[pixel] = p[order, 2]
+    color = np.full((h * w, 3), 128, np.uint8)
+    if rgb is not None:
+        color[pixel] = rgb[valid][order]
+    metadata: dict[str, object] = {"source": str(path), "virtual_pixels": True, "pinhole_rms_px": 0.0}
+    metadata["notes"] = [f"unorganised cloud: projected into a virtual {w}x{h} image (525 px pinhole)"]
+    if labels is not None:
+        image = np.zeros(h * w, np.int64)
+        image[pixel] = labels[valid][order]
+        metadata["labels"] = image.reshape(h, w)
+    return RGBDFrame(color.reshape(h, w, 3), depth.reshape(h, w), k, 0.0, path.stem, metadata)
+
+
+def _to_frame(
+    path: Path,
+    points: npt.NDArray[np.float32],
+    rgb: npt.NDArray[np.uint8] | None,
+    labels: npt.NDArray[np.int64] | None = None,
+) -> RGBDFrame:
+    h, w = points.shape[:2]
     valid = np.isfinite(points).all(axis=-1) & (points[..., 2] > 0)
     if valid.sum() < 10:
         raise PCDError(f"{path}: fewer than 10 valid points in front of the camera")
@@ -249,6 +363,8 @@ def _to_frame(
     depth = np.where(valid, points[..., 2], np.nan).astype(np.float32)
     color = rgb if rgb is not None else np.full((h, w, 3), 128, np.uint8)
     metadata: dict[str, object] = {"source": str(path), "points": points, "pinhole_rms_px": rms}
+    if labels is not None:
+        metadata["labels"] = labels
     if rms > 1.0:
         log.warning("%s: points fit a pinhole camera only to %.2f px RMS", path, rms)
     return RGBDFrame(color, depth, intrinsics, stamp=0.0, frame_id=path.stem, metadata=metadata)
