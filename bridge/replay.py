@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import struct
 import threading
 import time
 from collections.abc import Iterator
@@ -31,10 +32,14 @@ from pathlib import Path
 from typing import Any
 
 import zenoh
+import zstandard
+from mcap.exceptions import EndOfFile, InvalidMagic, McapError
+from mcap.records import Footer, Message, Statistics
+from mcap.stream_reader import CRCValidationError, StreamReader
 
 from bridge import protocol
 from vision.frame import FrameDecodeError, decode_header
-from vision.recording import FRAME_KEY, Record, SessionReader
+from vision.recording import FRAME_KEY, Record, RecordingError, SessionReader
 
 log = logging.getLogger(__name__)
 ANSWER_TIMEOUT_S = 60.0
@@ -43,6 +48,60 @@ DIVERGED_TIMEOUT_S = 2.0  # once the replay has left the recorded path, do not w
 OUTPUT_KEYS = (protocol.SPEECH_OUT, protocol.DIALOGUE_STATE, protocol.VISION_PROGRESS)
 INPUT_KEYS = (FRAME_KEY, protocol.SPEECH_IN)
 Counts = tuple[int, ...]  # outputs so far, one count per OUTPUT_KEYS
+
+
+class BadRecordingError(RecordingError):
+    """The file is not a whole, intact MCAP recording: empty, not MCAP, truncated or corrupt."""
+
+
+def check_recording(path: Path) -> int:
+    """The number of messages in an intact recording; BadRecordingError naming the damage otherwise.
+
+    A replay must not pass on a file it could only partly read, so before any node starts the whole
+    file is read once with MCAP's own checks: the magic at both ends, every record up to the footer
+    (a file that stops before it is truncated), each chunk's and the data section's CRC, and the
+    summary's message count against the messages actually read. (lz4 reports a bad chunk as a
+    RuntimeError, zstandard as a ZstdError.)"""
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise BadRecordingError(f"{path}: no such recording ({exc.strerror or exc})") from None
+    if size == 0:
+        raise BadRecordingError(f"{path}: the file is empty, not a recording")
+    try:
+        messages, stated = _read_whole(path, size)
+    except InvalidMagic:
+        raise BadRecordingError(f"{path}: not an MCAP recording (bad magic bytes)") from None
+    except (EndOfFile, EOFError, struct.error):
+        raise BadRecordingError(f"{path}: the recording is truncated (it ends before its footer)") from None
+    except CRCValidationError as exc:
+        raise BadRecordingError(f"{path}: the recording is corrupt ({exc})") from None
+    except (McapError, zstandard.ZstdError, RuntimeError, ValueError, UnicodeDecodeError) as exc:
+        raise BadRecordingError(f"{path}: the recording is corrupt ({type(exc).__name__}: {exc})") from None
+    if stated is not None and stated != messages:
+        raise BadRecordingError(
+            f"{path}: the recording is corrupt ({messages} messages, its summary says {stated})"
+        )
+    if messages == 0:
+        raise BadRecordingError(f"{path}: the recording holds no messages: nothing to replay")
+    return messages
+
+
+def _read_whole(path: Path, size: int) -> tuple[int, int | None]:
+    """Messages read, and the count the summary states (None without statistics); raises on damage."""
+    messages, stated, footer = 0, None, False
+    with open(path, "rb") as stream:
+        reader = StreamReader(stream, validate_crcs=True, record_size_limit=size)
+        for record in reader.records:
+            if isinstance(record, Message):
+                messages += 1
+            elif isinstance(record, Statistics):
+                stated = record.message_count
+            elif isinstance(record, Footer):
+                footer = True
+    if not footer:
+        raise EndOfFile()
+    return messages, stated
 
 
 @dataclass

@@ -49,13 +49,13 @@ def _record(args: argparse.Namespace) -> int:
 def _replay(args: argparse.Namespace) -> int:
     from bridge.node import wait_alive
     from bridge.ports import Client
-    from bridge.replay import replay
+    from bridge.replay import check_recording, replay
     from bridge.service import factories
     from bridge.world import open_loopback_pair
-    from vision.recording import RecordingError, SessionReader
+    from vision.recording import RecordingError
 
     try:
-        SessionReader(args.recording)  # fail before starting any node
+        check_recording(args.recording)  # a damaged file fails whole, before any node starts
     except RecordingError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
