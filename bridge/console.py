@@ -16,6 +16,14 @@ T = TypeVar("T")
 console = Console(stderr=True)
 
 
+class CLIError(Exception):
+    """A failure the user can act on: ``apprentice`` prints it as one line and exits with ``code``."""
+
+    def __init__(self, message: str, code: int = 1) -> None:
+        super().__init__(message)
+        self.code = code
+
+
 def interactive() -> bool:
     """True on a terminal outside CI: the only place progress bars are drawn."""
     return sys.stderr.isatty() and not os.environ.get("CI")

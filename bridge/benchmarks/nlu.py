@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backends", default="builtin,rasa", help="comma-separated backends to measure")
     parser.add_argument("--passes", type=int, default=3, help="passes over the test utterances")
     parser.add_argument(
-        "--state-dir", type=Path, default=None, help="models and Rasa's HOME (default .state)"
+        "--state-dir", type=Path, default=None, help="models and Rasa's HOME (default $APPRENTICE_STATE_DIR)"
     )
 
 
@@ -55,6 +55,7 @@ def measure(parse: Callable[[str], object], utterances: Sequence[str], passes: i
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
+    from bridge.paths import state_dir
     from nlu import NLUConfig, RasaUnavailable, corpus
     from nlu.builtin import BuiltinBackend
     from nlu.rasa_backend import RasaBackend
@@ -63,7 +64,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     in_process: dict[str, Any] = {}
     over_zenoh: dict[str, Any] = {}
     for name in [b.strip() for b in args.backends.split(",") if b.strip()]:
-        config = NLUConfig(backend=name, state_dir=args.state_dir)
+        config = NLUConfig(backend=name, state_dir=args.state_dir or state_dir())
         start = time.perf_counter()
         try:
             backend = (

@@ -37,12 +37,15 @@ def register(verbs: argparse._SubParsersAction) -> None:
         sub.add_argument(
             "--out",
             type=Path,
-            default=Path(".state/eval"),
-            help="folder for JSON and PNG (default .state/eval)",
+            default=None,
+            help="folder for JSON and PNG (default $APPRENTICE_STATE_DIR/eval)",
         )
         sub.add_argument("--no-plots", action="store_true", help="write the JSON only")
         sub.add_argument("--json", action="store_true", help="print one JSON object")
         sub.set_defaults(func=_handle)
+    from bridge.commands import eval_segmentation
+
+    eval_segmentation.register(protocols)
 
 
 def add_corpus_arguments(parser: argparse.ArgumentParser) -> None:
@@ -94,6 +97,9 @@ def _handle(args: argparse.Namespace) -> int:
         "seconds": {"features": corpus["seconds"], "protocol": round(time.monotonic() - start, 2)},
         **result,
     }
+    from bridge.paths import eval_dir
+
+    args.out = args.out or eval_dir()
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / f"{args.protocol}.json").write_text(json.dumps(result, indent=1, default=_plain) + "\n")
     if not args.no_plots:

@@ -4,17 +4,16 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import os
 import sys
 from pathlib import Path
 from typing import Any
 
-DEFAULT_MEMORY = ".state/memory.sqlite"
-
 
 def default_memory() -> Path:
-    """``$APPRENTICE_MEMORY``, or ``.state/memory.sqlite`` under the working directory."""
-    return Path(os.environ.get("APPRENTICE_MEMORY", DEFAULT_MEMORY))
+    """The memory every verb uses: ``$APPRENTICE_STATE_DIR/memory.sqlite`` (``.state/`` by default)."""
+    from bridge.paths import memory_path
+
+    return memory_path()
 
 
 def register(verbs: argparse._SubParsersAction) -> None:
@@ -25,7 +24,12 @@ def register(verbs: argparse._SubParsersAction) -> None:
         sub = actions.add_parser(name, help=help_text)
         for argument, argument_help in arguments:
             sub.add_argument(argument, help=argument_help)
-        sub.add_argument("--memory", type=Path, default=None, help="memory file (default $APPRENTICE_MEMORY)")
+        sub.add_argument(
+            "--memory",
+            type=Path,
+            default=None,
+            help="memory file (default $APPRENTICE_STATE_DIR/memory.sqlite)",
+        )
         sub.add_argument("--json", action="store_true", help="print one JSON object")
         sub.set_defaults(func=_handle)
 

@@ -37,15 +37,16 @@ def register(verbs: argparse._SubParsersAction) -> None:
 def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backend", choices=BACKENDS, default="builtin", help="intent classifier")
     parser.add_argument(
-        "--state-dir", type=Path, default=None, help="models and Rasa's HOME (default .state)"
+        "--state-dir", type=Path, default=None, help="models and Rasa's HOME (default $APPRENTICE_STATE_DIR)"
     )
     parser.add_argument("--json", action="store_true", help="machine-readable output")
 
 
 def _backend(args: argparse.Namespace) -> NLUBackend:
+    from bridge.paths import state_dir
     from nlu import NLUConfig, create_backend
 
-    return create_backend(NLUConfig(backend=args.backend, state_dir=args.state_dir))
+    return create_backend(NLUConfig(backend=args.backend, state_dir=args.state_dir or state_dir()))
 
 
 def _parse(args: argparse.Namespace) -> int:

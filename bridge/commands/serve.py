@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+from bridge.console import CLIError
 
 if TYPE_CHECKING:
     from bridge.config import ZenohSettings
@@ -49,14 +51,16 @@ def add_service_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--scene", default="synthetic:empty", help="camera source: synthetic:CATEGORY, pcd:PATH"
     )
-    parser.add_argument("--rate", type=float, default=15.0, help="camera frames per second")
+    parser.add_argument("--rate", type=positive, default=15.0, help="camera frames per second")
     parser.add_argument(
         "--camera-downscale", type=int, choices=[1, 2, 4], default=1, help="publish 1/N of the resolution"
     )
     parser.add_argument(
         "--camera-compressed", action="store_true", help="JPEG colour + PNG depth frames (thin links)"
     )
-    parser.add_argument("--memory", type=Path, help="perceptual memory file (default .state/memory.sqlite)")
+    parser.add_argument(
+        "--memory", type=Path, help="perceptual memory file (default $APPRENTICE_STATE_DIR/memory.sqlite)"
+    )
     parser.add_argument("--nlu", choices=["rasa", "builtin"], default="rasa", help="NLU backend")
     parser.add_argument(
         "--features", default="default", help="feature extractor: default, random, handmade, PATH"
@@ -64,6 +68,7 @@ def add_service_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def service_config(args: argparse.Namespace) -> ServiceConfig:
+    from bridge.paths import state_dir
     from bridge.service import ServiceConfig
     from nlu import NLUConfig
 
@@ -72,7 +77,7 @@ def service_config(args: argparse.Namespace) -> ServiceConfig:
         rate_hz=args.rate,
         camera_downscale=args.camera_downscale,
         camera_compressed=args.camera_compressed,
-        nlu=NLUConfig(backend=args.nlu),
+        nlu=NLUConfig(backend=args.nlu, state_dir=state_dir()),
         features=args.features,
     )
     if args.memory:
@@ -80,16 +85,50 @@ def service_config(args: argparse.Namespace) -> ServiceConfig:
     return config
 
 
+def positive(text: str) -> float:
+    """An argparse type: a number above zero."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be above zero, got {text}")
+    return value
+
+
+def check_service(args: argparse.Namespace, names: Sequence[str]) -> None:
+    """Fail before anything is loaded or started (that takes tens of seconds): an unknown node, a
+    scene that cannot be opened, a memory file that is not a readable memory. Raises CLIError."""
+    from bridge.paths import memory_path
+    from bridge.service import FACTORIES
+
+    unknown = [n for n in names if n not in FACTORIES]
+    if unknown:
+        raise CLIError(f"unknown node(s) {', '.join(unknown)}; known: {', '.join(FACTORIES)}")
+    scene, memory = args.scene, args.memory or memory_path()
+    if "camera" in names:
+        from vision.sources import SourceError, open_source
+
+        try:
+            open_source(scene).close()
+        except SourceError as error:
+            raise CLIError(f"--scene {scene}: {error}") from None
+    if "memory" in names and memory.exists():
+        from gwr.memory import PerceptualMemory, PerceptualMemoryError
+
+        try:
+            PerceptualMemory(memory, create=False).close()
+        except PerceptualMemoryError as error:
+            raise CLIError(f"--memory {memory}: {error}") from None
+
+
 def _serve(args: argparse.Namespace) -> int:
     from bridge.runtime import run_nodes
     from bridge.service import ALL, factories
 
     names = list(ALL) if args.nodes == "all" else [n.strip() for n in args.nodes.split(",") if n.strip()]
-    try:
-        built = factories(names, service_config(args))
-    except ValueError as exc:
-        print(exc, file=sys.stderr)
-        return 2
+    check_service(args, names)
+    built = factories(names, service_config(args))
     run_nodes(settings_from(args), built, record=args.record)
     return 0
 

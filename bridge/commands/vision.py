@@ -170,6 +170,8 @@ def draw(frame: RGBDFrame, result: FrameResult) -> npt.NDArray[np.uint8]:
     for i, obj in enumerate(result.objects):
         color = palette[(obj.track_id or i) % len(palette)] if obj.track_id else (160, 160, 160)
         x0, y0, x1, y1 = obj.bbox
+        if x1 <= x0 or y1 <= y0:  # a track with no points in this frame has an empty box
+            continue
         width = 3 if obj.track_id is not None and obj.track_id == result.focus_id else 1
         pen.rectangle([x0, y0, x1 - 1, y1 - 1], outline=color, width=width)
         label = f"#{obj.track_id}" if obj.track_id is not None else "untracked"
