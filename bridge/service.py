@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING, Any
 import zenoh
 
 from bridge.node import Node
-from bridge.paths import state_dir
+from bridge.paths import memory_path, state_dir
+from dialogue.config import DialogueConfig
 
 if TYPE_CHECKING:
     from nlu import NLUConfig
@@ -28,18 +29,19 @@ class ServiceConfig:
     rate_hz: float = 15.0
     camera_downscale: int = 1  # 2: publish 320x240 from a 640x480 source
     camera_compressed: bool = False  # JPEG colour + PNG depth on camera/rgbd (vision decodes either)
-    memory: Path = field(default_factory=lambda: state_dir() / "memory.sqlite")
+    memory: Path = field(default_factory=memory_path)
     nlu: NLUConfig = field(default_factory=lambda: _nlu_config("rasa"))
     features: str = "default"
     similarity: bool = (
         True  # word-embedding label similarity in the dialogue ("is a cup the same as the mug?")
     )
+    dialogue: DialogueConfig = field(default_factory=DialogueConfig)  # chat: longer typed answer time-out
 
 
 def _nlu_config(backend: str) -> NLUConfig:
     from nlu import NLUConfig  # imported when needed: loading spaCy takes seconds
 
-    return NLUConfig(backend=backend)
+    return NLUConfig(backend=backend, state_dir=state_dir())
 
 
 def _camera(config: ServiceConfig) -> NodeFactory:
@@ -83,7 +85,7 @@ def _dialogue(config: ServiceConfig) -> NodeFactory:
     from dialogue.similarity import EmbeddingSimilarity
 
     similarity = EmbeddingSimilarity() if config.similarity else None
-    return lambda session, robot: DialogueNode(session, robot, similarity=similarity)
+    return lambda session, robot: DialogueNode(session, robot, config=config.dialogue, similarity=similarity)
 
 
 def _echo(config: ServiceConfig) -> NodeFactory:
