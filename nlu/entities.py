@@ -10,6 +10,12 @@ grammatical rules rather than word lists (measured in docs/NLU.md):
   MD but not attached as ``aux`` ("this is a soda can", "a paint can") is read as the phrase's head;
 * adjacent nominal siblings are one compound ("a trash can" parsed as two ``attr`` of "is");
 * a sentence-initial teaching verb parsed as an adjective is the imperative ("delete banana").
+
+Corrections report what was said ("no, I said *apple*", "I meant *the whisk*"): the object of a
+reporting verb is a name too. A description is not a name: when two or more pre-modifiers include an
+adjective ("a blue ceramic coffee mug", "a tall black metal desk lamp"), the name is the head noun and
+the one noun (or gerund) right before it ("coffee mug", "desk lamp"); a single adjective stays ("wooden
+spoon"). Nouns about the talk itself ("a long *sentence*", "a *lot* to take in") name nothing.
 """
 
 from __future__ import annotations
@@ -26,8 +32,14 @@ TEACHING_VERBS = frozenset(
         "unlearn", "delete", "remove", "erase", "wipe", "drop", "hold", "show",
     }
 )  # fmt: skip
+# Verbs that report the words of a correction: "no, I said apple", "I meant the whisk".
+REPORTING_VERBS = frozenset({"say", "mean"})
 # Nouns that point at the held object instead of naming it ("forget this thing").
 PLACEHOLDERS = frozenset({"thing", "object", "one", "item", "stuff", "it"})
+# Nouns about the talk itself, never the object's name ("this is a long sentence", "this is a lot").
+DISCOURSE_NOUNS = frozenset(
+    {"sentence", "question", "story", "description", "explanation", "lot", "bit", "moment", "while"}
+)
 _PREDICATE_DEPS = frozenset({"attr", "acomp", "oprd"})
 _OBJECT_DEPS = frozenset({"dobj", "oprd", "attr"})
 _SUBJECT_DEPS = frozenset({"nsubj", "nsubjpass"})
@@ -44,7 +56,7 @@ def extract(doc: Doc) -> str | None:
     for head in _nominals(doc):
         if _anchored(head) and not _negated(head):
             phrase = _phrase(head)
-            if phrase and phrase not in PLACEHOLDERS:
+            if phrase and phrase not in PLACEHOLDERS and head.lower_ not in DISCOURSE_NOUNS:
                 return phrase
     return None
 
@@ -100,6 +112,10 @@ def _anchored(token: Token) -> bool:
         return dep in _SUBJECT_DEPS and not any(c.dep_ in _PREDICATE_DEPS for c in head.children)
     if _teaching(head) and dep in _OBJECT_DEPS:
         return True
+    if head.lemma_.lower() in REPORTING_VERBS and head.i < token.i:
+        # "I said apple": what follows the verb is what was said, however the parser attached it
+        # (the small model makes a bare name after "said" a dobj, a dep or even punct).
+        return dep not in _SUBJECT_DEPS
     if dep == "pobj" and head.lower_ == "of":
         # "get rid of X"; "box of X" is joined to its box instead, "of course" hangs off nothing.
         return head.dep_ == "prep" and head.head.pos_ in ("VERB", "ADJ", "AUX")
@@ -131,7 +147,7 @@ def _negated(token: Token) -> bool:
 
 
 def _phrase(head: Token) -> str:
-    words = [t.lower_ for t in _left_modifiers(head) if _kept(t)]
+    words = _name_modifiers([t for t in _left_modifiers(head) if _kept(t)])
     if not words and not _kept(head):
         return ""
     if _kept(head):
@@ -144,6 +160,16 @@ def _phrase(head: Token) -> str:
                 words += ["of", tail]
             break
     return " ".join(" ".join(words).split()).strip(_STRIP)
+
+
+def _name_modifiers(modifiers: list[Token]) -> list[str]:
+    """The pre-modifiers that belong to the name: a description ("blue ceramic coffee") keeps only the
+    noun or gerund next to the head ("coffee"); a single modifier is always kept ("wooden spoon")."""
+    descriptive = len(modifiers) >= 2 and any(t.pos_ == "ADJ" and t.tag_ != "VBG" for t in modifiers)
+    if not descriptive:
+        return [t.lower_ for t in modifiers]
+    last = modifiers[-1]
+    return [last.lower_] if last.pos_ in ("NOUN", "PROPN") or last.tag_ in ("VBG", "NN") else []
 
 
 def _completed(token: Token) -> Token:

@@ -6,17 +6,21 @@ from dataclasses import dataclass, field
 from typing import Any
 
 OUT_OF_SCOPE = "out_of_scope"
+# The one list of intent names: dialogue keeps its own literal enum (libraries never import each other),
+# and tests/test_vocabulary.py checks the two agree.
 INTENTS = (
     "recognize",
     "request_learn",
     "confirm",
     "reject",
     "forget",
+    "forget_all",
     "list_known",
     "greet",
     "goodbye",
     "cancel",
     "help",
+    "thanks",
     OUT_OF_SCOPE,
 )
 # Intents whose utterances may name an object; every other intent reports ``entity=None``.

@@ -44,6 +44,13 @@ nlu:
     - what is in my hand
     - tell me what this object is
     - what is this item
+    - could you tell me what i am holding
+    - can you tell me what this object is
+    - can you say what i'm holding
+    - tell me what i'm holding please
+    - can you tell what it is
+    - would you tell me what this thing is
+    - can you tell me what's in my hand
 
 - intent: request_learn
   examples: |
@@ -101,6 +108,21 @@ nlu:
     - learn this [mixing bowl](object)
     - Learn this one, it's a [board game](object)
     - can you learn the [umbrella](object)
+    - that's a [notebook](object)
+    - it is an [umbrella](object)
+    - that is a [hairbrush](object)
+    - it's an [apple](object)
+    - thats a [sponge](object)
+    - that is an [egg cup](object)
+    - it is a [blender](object)
+    - this is an [oven glove](object)
+    - that's my [wallet](object)
+    - that's an [ice cream scoop](object)
+    - it's the [toaster](object)
+    - Right, I know this is a lot to take in and I am going to ramble for a while, but I want you to get this one right because I use it every day: what I am holding in my hand at the moment is a bright red plastic [lunch box](object) with a white lid that clicks shut on both sides, a little compartment inside for a sandwich and another smaller one for fruit or biscuits, a sticker of a cartoon dinosaur on the front that my son put there when he was about six years old, and a few scratches along the bottom from being dropped on the pavement outside the school gates more times than I can count, and I pack it every night before I go to bed so that it is ready in the fridge in the morning, and it goes with me on the bus to the office, where I leave it on my desk until lunch, and then I bring it back home in the evening and wash it in the sink with warm soapy water, so if you see it on the kitchen counter or on the table next to the kettle, that is what it is, please remember it.
+    - So let me describe this one in detail, since you will probably see it a lot in this kitchen and I do not want you to confuse it with the saucepans: it is a shiny stainless steel [tea kettle](object) with a black handle that stays cool, a short curved spout with a little flap that whistles loudly when the water boils, a dent on the left side from when I knocked it off the stove last winter, and a layer of white limescale inside that I really should clean with vinegar one of these days, and I fill it up several times a day, in the morning for coffee, in the afternoon for a pot of tea with my neighbour, and sometimes late at night for a hot water bottle when the heating is off, so it lives on the back left burner of the stove most of the time.
+    - this is a small green glass [water bottle](object) that i take to the gym
+    - ok this one is an old wooden [rolling pin](object) from my mum
 
 - intent: confirm
   examples: |
@@ -182,6 +204,15 @@ nlu:
     - nope it is a [soap dish](object)
     - No. This is a [baking tray](object).
     - no no it's a [kitchen timer](object)
+    - no i said [mug](object)
+    - No, I said a [wooden spoon](object)
+    - no, i meant the [colander](object)
+    - not that, I said [hammer](object)
+    - nope i said [sponge](object)
+    - I said [towel](object) not that
+    - no what i said was a [candle](object)
+    - you misheard, I said [toaster](object)
+    - no I meant [scissors](object)
 
 - intent: forget
   examples: |
@@ -428,3 +459,61 @@ nlu:
     - lorem ipsum dolor
     - what is the speed of light
     - walk the dog
+
+- intent: thanks
+  examples: |
+    - thanks
+    - thank you robot
+    - thanks very much
+    - thank you very much
+    - thanks a bunch
+    - much appreciated
+    - cheers
+    - great thanks
+    - thank you kindly
+    - thanks for that
+    - thx
+    - ty
+    - that's very kind, thank you
+    - thanks a million
+    - brilliant thank you
+    - nice one thanks
+    - i appreciate it
+    - thanks for helping
+    - ok thanks
+    - thank u
+    - thankyou
+    - wonderful, thanks robot
+    - good job thank you
+    - cheers mate
+    - thanks so much for learning that
+    - many thanks robot
+
+- intent: forget_all
+  examples: |
+    - forget everything you know
+    - forget all objects
+    - wipe your memory
+    - erase everything
+    - delete all the objects you know
+    - clear everything you learned
+    - forget all of it
+    - please reset your memory
+    - remove everything from your memory
+    - unlearn everything
+    - forget every object
+    - wipe everything you learned
+    - empty your memory
+    - start from scratch and forget it all
+    - delete all your memories
+    - erase all the things you learned
+    - please forget all the things i taught you
+    - clear your whole memory
+    - wipe all objects from memory
+    - delete everything
+    - forget all the objects you learned
+    - reset everything you know
+    - erase your entire memory please
+    - can you forget everything
+    - i want you to forget all the objects
+    - unlearn all objects

@@ -19,6 +19,9 @@ nlu:
     - can you guess what this is
     - Which thing is this?
     - look what is this
+    - can you tell me what I'm holding
+    - could you say what this is
+    - tell me what it is I'm holding
 
 - intent: request_learn
   examples: |
@@ -38,6 +41,13 @@ nlu:
     - I'm holding a [computer mouse](object)
     - this is a [bag of rice](object)
     - please learn this, it's a [travel mug](object)
+    - that's a [cup](object)
+    - it is an [orange](object)
+    - that's a [lemon](object)
+    - it's a [pineapple](object)
+    - that is an [avocado](object)
+    - Okay, so, sorry, this is going to be a really long sentence, but bear with me, because I want to tell you everything about the thing I am holding up in front of your camera right now: this is a blue ceramic [coffee mug](object) that my grandmother bought for me at a little market in Lisbon about ten years ago, it has a chipped handle on one side, a faded painting of a lighthouse and some seagulls going all the way around it, a thin golden rim along the top that has mostly worn away after years of washing it by hand in the kitchen sink, and a small crack near the bottom that I keep meaning to glue but never do, and I drink my tea out of it every single morning before work, usually with a splash of milk and a spoonful of honey, and sometimes in the evening too when it is cold outside and I want something warm to hold while I read a book on the sofa next to the window, and even though my family keeps telling me that I should throw it away and buy a new one because of the crack and the chip, I really do not want to, because it reminds me of that trip and of my grandmother, who passed away a few years ago, and I think it is the one object in this whole house that I would save first if there was ever a fire, along with the old photo albums and the letters she wrote to me, so please do your best to remember it properly, look at it slowly from all sides and from above, take all the time you need, and do not mix it up with the plain white mugs in the cupboard that everybody else in the house uses for their coffee, and which all look exactly the same to me and to everyone.
+    - this is a tall black metal [desk lamp](object) with a bendy neck
 
 - intent: confirm
   examples: |
@@ -67,6 +77,11 @@ nlu:
     - not correct
     - No, you are wrong, it's a [garlic press](object)
     - no it's not a spoon it's a [fork](object)
+    - No, I said [apple](object)
+    - no i said [tea kettle](object)
+    - no, I meant the [whisk](object)
+    - nope, I said [banana](object)
+    - that's not what I said, I said [stapler](object)
 
 - intent: forget
   examples: |
@@ -162,3 +177,31 @@ nlu:
     - how do you spell necessary
     - open the window
     - qwerty uiop
+
+- intent: thanks
+  examples: |
+    - thank you
+    - thank you so much
+    - thanks a lot robot
+    - Thanks so much, robot!
+    - cheers, thanks
+    - thanks for your help
+    - thank you, that was great
+    - great, many thanks
+    - ta very much
+    - oh thank you
+    - thanks robot
+
+- intent: forget_all
+  examples: |
+    - forget everything
+    - please forget everything you know
+    - erase your whole memory
+    - forget all the objects
+    - delete everything you learned
+    - wipe all your memories
+    - clear your memory
+    - forget all of them
+    - reset your memory
+    - forget everything you have learned so far
+    - please delete all objects

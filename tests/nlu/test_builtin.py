@@ -12,7 +12,7 @@ from nlu.evaluation import score_backend
 def test_quality_on_the_held_out_test_set(builtin: BuiltinBackend) -> None:
     report = score_backend(builtin, corpus.load(corpus.TEST_FILE))
     assert report.accuracy >= 0.95, report.errors
-    assert report.entity_exact_match >= 0.90, report.errors
+    assert report.entity_exact_match >= 0.95, report.errors
 
 
 @pytest.mark.parametrize(
@@ -30,6 +30,11 @@ def test_quality_on_the_held_out_test_set(builtin: BuiltinBackend) -> None:
         ("never mind", "cancel", None),
         ("what can you do", "help", None),
         ("what is the capital of spain", OUT_OF_SCOPE, None),
+        ("thanks a lot", "thanks", None),
+        ("forget everything you know", "forget_all", None),
+        ("no, I said toaster", "reject", "toaster"),
+        ("it is an orange", "request_learn", "orange"),
+        ("can you tell me what I'm holding", "recognize", None),
     ],
 )
 def test_parse(builtin: BuiltinBackend, text: str, intent: str, entity: str | None) -> None:

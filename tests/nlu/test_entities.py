@@ -30,6 +30,14 @@ def _entity(text: str) -> str | None:
         ("thats a salt shaker", "salt shaker"),
         ("delete banana from your memory", "banana"),  # the imperative misparsed as an adjective
         ("this is a name tag", "name tag"),  # ...but a teaching verb inside a phrase stays
+        ("No, I said apple", "apple"),  # a correction reports the name, however "said" was parsed
+        ("nope, I said banana", "banana"),
+        ("no I meant the whisk", "whisk"),
+        ("this is a blue ceramic coffee mug from Lisbon", "coffee mug"),  # a description is not a name
+        ("it is a tall black metal desk lamp", "desk lamp"),
+        ("learn this as a wooden spoon", "wooden spoon"),  # ...but one adjective is part of it
+        ("sorry, this is a long sentence, but this is a red plastic lunch box", "lunch box"),
+        ("that's a cup", "cup"),
     ],
 )
 def test_entity(text: str, entity: str) -> None:
