@@ -10,6 +10,16 @@ Layout (schema version 2; version 1 lacked the showing statistics):
 * ``weight_chunks``: the node weights of each network version, split into blobs of at most 64 MB
   (SQLite refuses blobs above 1 GB, i.e. about 60k nodes of 4096-d).
 
+Bad files: a memory is only ever made whole (schema and format tag written into a temporary file that
+is then linked into place), so an empty file is never one and is refused, like any file that is not
+an SQLite apprentice memory. Every file is checked read-only (``mode=ro``) before it is opened for
+writing: a foreign or damaged file is refused byte-identical, WAL mode never written into it.
+
+SQLite ends its write-ahead log at the first frame whose checksum fails, so one flipped byte in
+``memory.sqlite-wal`` would silently drop the last commits. Each change therefore counts itself in
+``meta.commits``, the count is recorded after the commit in ``memory.sqlite.commits`` beside the file,
+and a memory holding fewer commits than recorded is refused (:class:`LostChangesError`) naming the loss.
+
 Every change (a learning episode, forget, alias, rename, merge, import) is one ``BEGIN IMMEDIATE``
 transaction: a crash or kill at any moment leaves the last committed knowledge intact, and the write
 lock plus ``PRAGMA data_version`` keep several processes (the robot service and ``apprentice
@@ -110,6 +120,11 @@ class BackboneMismatchError(PerceptualMemoryError):
         self.stored, self.wanted = stored, wanted
 
 
+class LostChangesError(CorruptMemoryError):
+    """The memory holds fewer commits than were recorded beside it: committed changes were lost
+    (a damaged write-ahead log, or an older copy of the file put back)."""
+
+
 class MemoryNotFoundError(PerceptualMemoryError):
     """No memory exists at the path and creating one was not asked for."""
 
@@ -183,15 +198,15 @@ class PerceptualMemory:
             raise _translate(self.path, error) from error
 
     def _connect(self) -> sqlite3.Connection:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        """A new memory made whole, or an existing one checked read-only, then opened for writing."""
+        if not self.path.exists():
+            _create(self.path)
+        _inspect(self.path)
         db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None, check_same_thread=False)
         try:
             db.execute("PRAGMA foreign_keys = ON")
-            db.execute("PRAGMA journal_mode = WAL").fetchone()
+            db.execute("PRAGMA journal_mode = WAL").fetchone()  # a no-op: every memory is made in WAL mode
             db.execute("PRAGMA synchronous = FULL")
-            check = db.execute("PRAGMA quick_check").fetchone()
-            if check is None or check[0] != "ok":
-                raise CorruptMemoryError(f"{self.path} failed SQLite's integrity check: {check}")
         except BaseException:
             db.close()
             raise
@@ -217,8 +232,10 @@ class PerceptualMemory:
             try:
                 self._reload_if_changed()
                 yield self._db
+                commits = _count_commit(self._db)
                 self._db.execute("COMMIT")
                 self._version_seen = self._data_version()
+                _record_commits(self.path, commits)
             except BaseException as error:
                 with contextlib.suppress(sqlite3.Error):
                     self._db.execute("ROLLBACK")
@@ -244,25 +261,8 @@ class PerceptualMemory:
     # -------------------------------------------------------------- meta
 
     def _check_meta(self, backbone: str | None, dim: int | None) -> tuple[str | None, int | None]:
-        tables = {r[0] for r in self._db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
-        if not tables:
-            # Schema and format tag in one transaction: a kill here leaves an empty file, not a half memory.
-            self._db.executescript(
-                f"BEGIN IMMEDIATE;{_SCHEMA}"
-                f"INSERT INTO meta VALUES ('format', '{FORMAT}'), ('schema_version', '{SCHEMA_VERSION}'),"
-                f" ('created', '{_now()}');COMMIT;"
-            )
-            tables = {"meta"}
-        if "meta" not in tables:
-            raise CorruptMemoryError(f"{self.path} is an SQLite file but not an apprentice memory")
+        # format, schema version and dimension were checked read-only by _inspect when opening
         meta = dict(self._db.execute("SELECT key, value FROM meta").fetchall())
-        if meta.get("format") != FORMAT:
-            raise CorruptMemoryError(f"{self.path} is an SQLite file but not an apprentice memory")
-        if meta.get("schema_version") != str(SCHEMA_VERSION):
-            raise CorruptMemoryError(
-                f"{self.path} was written with memory schema version {meta.get('schema_version')}, this"
-                f" apprentice reads version {SCHEMA_VERSION}: export it with that version or start anew"
-            )
         stored = meta.get("backbone")
         stored_dim = int(meta["dim"]) if meta.get("dim") else None
         if (
@@ -595,6 +595,140 @@ def read_export(path: str | os.PathLike[str]) -> tuple[dict[str, Any], list[Netw
     return manifest, states
 
 
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+_MAX_DIM = 1 << 20
+
+
+def _create(path: Path) -> None:
+    """Make a new, empty memory whole: schema and format tag go into a temporary file that is then
+    linked into place, so whatever lies at a memory's path was complete when it got there (a kill
+    mid-creation leaves only the temporary file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.new")
+    try:
+        db = sqlite3.connect(temporary, isolation_level=None)
+        try:
+            db.execute("PRAGMA journal_mode = WAL").fetchone()
+            db.executescript(
+                f"BEGIN IMMEDIATE;{_SCHEMA}"
+                f"INSERT INTO meta VALUES ('format', '{FORMAT}'), ('schema_version', '{SCHEMA_VERSION}'),"
+                f" ('created', '{_now()}'), ('commits', '0');COMMIT;"
+            )
+        finally:
+            db.close()  # the last connection: the WAL is checkpointed into the file and removed
+        with contextlib.suppress(FileExistsError):  # another process made it meanwhile: theirs is used
+            os.link(temporary, path)
+    except sqlite3.Error as error:
+        raise _translate(path, error) from error
+    finally:
+        for leftover in ("", "-wal", "-shm"):
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(f"{temporary}{leftover}")
+
+
+def _inspect(path: Path) -> None:
+    """Refuse, reading only, a file that is not a whole apprentice memory; nothing is written into a
+    refused file (SQLite is opened with ``mode=ro``), so it stays byte-identical."""
+    with open(path, "rb") as handle:
+        header = handle.read(len(_SQLITE_MAGIC))
+    if not header:
+        raise CorruptMemoryError(
+            f"{path} is an empty file, not an apprentice memory (the robot never makes an empty one):"
+            " remove it to start a new memory there"
+        )
+    if header != _SQLITE_MAGIC:
+        raise CorruptMemoryError(f"{path} is not an apprentice memory (not an SQLite database)")
+    absent = [side for side in (Path(f"{path}-wal"), Path(f"{path}-shm")) if not side.exists()]
+    try:
+        _inspect_sqlite(path)
+    except PerceptualMemoryError:
+        for side in absent:  # a read-only look at a WAL file may create these: a refusal leaves none
+            with contextlib.suppress(FileNotFoundError):
+                side.unlink()
+        raise
+
+
+def _inspect_sqlite(path: Path) -> None:
+    try:
+        with contextlib.closing(
+            sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, timeout=30.0)
+        ) as db:
+            meta = _identity(path, db)
+            check = db.execute("PRAGMA quick_check").fetchone()
+    except sqlite3.Error as error:
+        raise _translate(path, error) from error
+    if check is None or check[0] != "ok":
+        raise CorruptMemoryError(f"{path} failed SQLite's integrity check: {check}")
+    _check_commits(path, meta)
+
+
+def _identity(path: Path, db: sqlite3.Connection) -> dict[str, str]:
+    """The meta table of an apprentice memory of this schema version with a sound dimension."""
+    tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    meta = dict(db.execute("SELECT key, value FROM meta").fetchall()) if "meta" in tables else {}
+    if meta.get("format") != FORMAT:
+        raise CorruptMemoryError(f"{path} is an SQLite file but not an apprentice memory")
+    if meta.get("schema_version") != str(SCHEMA_VERSION):
+        raise CorruptMemoryError(
+            f"{path} was written with memory schema version {meta.get('schema_version')}, this"
+            f" apprentice reads version {SCHEMA_VERSION}: export it with that version or start anew"
+        )
+    dim = meta.get("dim")
+    if dim is not None and not (dim.isdigit() and 0 < int(dim) <= _MAX_DIM):
+        raise CorruptMemoryError(f"{path} is damaged: its feature dimension {dim!r} is not a size")
+    commits = meta.get("commits", "0")
+    if not commits.isdigit():
+        raise CorruptMemoryError(f"{path} is damaged: its commit count {commits!r} is not a count")
+    return meta
+
+
+def _commits_file(path: Path) -> Path:
+    return path.with_name(path.name + ".commits")
+
+
+def _count_commit(db: sqlite3.Connection) -> dict[str, str]:
+    """Count this transaction's commit in the memory itself; the record to keep beside it."""
+    db.execute(
+        "INSERT INTO meta (key, value) VALUES ('commits', '1')"
+        " ON CONFLICT (key) DO UPDATE SET value = CAST(value AS INTEGER) + 1"
+    )
+    return dict(db.execute("SELECT key, value FROM meta WHERE key IN ('created', 'commits')").fetchall())
+
+
+def _record_commits(path: Path, meta: dict[str, str]) -> None:
+    """After a commit: the count, beside the memory, outside its WAL (a lost record only weakens the
+    check, so failing to write it is a warning, not an error of the committed change)."""
+    record = _commits_file(path)
+    temporary = record.with_name(f"{record.name}.{os.getpid()}.{threading.get_ident()}.part")
+    try:
+        temporary.write_text(json.dumps({"created": meta.get("created"), "commits": int(meta["commits"])}))
+        os.replace(temporary, record)
+    except OSError as error:
+        logger.warning("cannot record the commit count of %s in %s: %s", path, record, error)
+
+
+def _check_commits(path: Path, meta: dict[str, str]) -> None:
+    """LostChangesError when the memory holds fewer commits than recorded after its last commit."""
+    record = _commits_file(path)
+    try:
+        recorded = json.loads(record.read_text())
+        wanted = int(recorded["commits"])
+    except FileNotFoundError:
+        return
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        logger.warning("ignoring the unreadable commit record %s: %s", record, error)
+        return
+    if recorded.get("created") != meta.get("created"):
+        return  # the record of another memory that was at this path: the next commit replaces it
+    have = int(meta.get("commits", "0"))
+    if have < wanted:
+        raise LostChangesError(
+            f"{path} lost its last {wanted - have} committed change(s) ({have} of {wanted} commits are"
+            f" left: its write-ahead log {path.name}-wal is damaged, or an older copy was put back);"
+            f" remove {record} to use the memory as it is"
+        )
+
+
 def _from_bytes(blob: bytes, dtype: str, shape: tuple[int, ...]) -> np.ndarray:
     itemsize = np.dtype(dtype).itemsize
     count = int(np.prod([s for s in shape if s >= 0])) if -1 not in shape else None
@@ -613,6 +747,7 @@ def _now() -> str:
 __all__ = [
     "BackboneMismatchError",
     "CorruptMemoryError",
+    "LostChangesError",
     "MemoryNotFoundError",
     "PerceptualMemory",
     "PerceptualMemoryError",

@@ -107,3 +107,49 @@ def test_replay_of_a_damaged_file_exits_non_zero_in_one_line(tmp_path: Path, goo
     assert done.stdout == ""
     assert "Traceback" not in done.stderr
     assert done.stderr.startswith("error: ") and str(path) in done.stderr
+
+
+def _bad_dim_memory(path: Path) -> None:
+    import sqlite3
+
+    import numpy as np
+
+    from gwr.memory import PerceptualMemory
+
+    with PerceptualMemory(path, backbone="b", dim=4) as memory:
+        memory.learn("mug", np.random.default_rng(0).normal(size=(10, 4)))
+    with sqlite3.connect(path) as db:
+        db.execute("UPDATE meta SET value = 'four' WHERE key = 'dim'")
+    db.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("content", ["garbage", "empty", "bad-dim"])
+@pytest.mark.parametrize(
+    "verb",
+    [
+        ["knowledge", "list"],
+        ["serve", "--nodes", "memory", "--listen", "tcp/127.0.0.1:0"],
+        ["chat", "--nlu", "builtin", "--features", "handmade"],
+    ],
+    ids=["knowledge-list", "serve", "chat"],
+)
+def test_a_bad_memory_file_is_one_line_and_left_as_it_was(
+    tmp_path: Path, verb: list[str], content: str
+) -> None:
+    """F3/F4: ``serve --memory`` and ``chat --memory`` ended in a traceback on a corrupt memory, a bad
+    ``meta.dim`` even in ``knowledge list``; an empty file was taken and initialised."""
+    path = tmp_path / "memory.sqlite"
+    if content == "garbage":
+        path.write_bytes(b"\x13" * 8192)
+    elif content == "empty":
+        path.touch()
+    else:
+        _bad_dim_memory(path)
+    before = path.read_bytes()
+    command = [sys.executable, "-m", "bridge.cli", *verb, "--memory", str(path)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL)
+    assert done.returncode != 0
+    assert "Traceback" not in done.stderr, done.stderr
+    assert str(path) in done.stderr.strip().splitlines()[-1]
+    assert path.read_bytes() == before

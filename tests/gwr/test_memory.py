@@ -12,6 +12,7 @@ import sys
 import textwrap
 import threading
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -20,6 +21,7 @@ from gwr.learner import Learner, UnknownLabelError
 from gwr.memory import (
     BackboneMismatchError,
     CorruptMemoryError,
+    LostChangesError,
     MemoryNotFoundError,
     PerceptualMemory,
     PerceptualMemoryError,
@@ -345,3 +347,111 @@ def test_another_schema_version_is_a_clear_error(path: Path) -> None:
     db.close()
     with pytest.raises(CorruptMemoryError, match="schema version 1"):
         PerceptualMemory(path, backbone="resnet18-test", dim=DIM)
+
+
+# ------------------------------------------------ bad files (issue 17: F3, F4, the WAL flip)
+
+
+def _foreign_sqlite(path: Path) -> None:
+    with sqlite3.connect(path) as db:
+        db.execute("CREATE TABLE songs (title TEXT)")
+        db.execute("INSERT INTO songs VALUES ('la')")
+    db.close()
+
+
+def _corrupt_memory(path: Path) -> None:
+    """A real memory with one page of its weights overwritten (found by SQLite's integrity check)."""
+    with filled(path) as memory:
+        memory._db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    data = bytearray(path.read_bytes())
+    data[-4096 + 8 : -8] = b"\x55" * (4096 - 16)
+    path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda p: p.write_bytes(os.urandom(8192)),
+        _foreign_sqlite,
+        _corrupt_memory,
+        lambda p: p.write_bytes(b"SQLite format 3\x00" + b"\x00" * 84),
+    ],
+    ids=["garbage", "foreign-sqlite", "corrupt-memory", "header-only"],
+)
+def test_a_refused_file_is_left_byte_identical(path: Path, make: Any) -> None:
+    """F4: opening wrote WAL mode into a foreign or corrupt file (header bytes 18-19 and more)
+    before refusing it; a refused file must not change at all, and nothing is left beside it."""
+    make(path)
+    before, beside = path.read_bytes(), sorted(p.name for p in path.parent.iterdir())
+    with pytest.raises(CorruptMemoryError):
+        PerceptualMemory(path, backbone="b", dim=DIM)
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in path.parent.iterdir()) == beside
+
+
+def test_a_zero_byte_file_is_refused_and_left_empty(path: Path) -> None:
+    """F4: an empty file was taken for a new memory and the schema written into it (0 -> 49,152
+    bytes). A new memory is only ever made whole by the robot, so an empty file is not one."""
+    path.touch()
+    with pytest.raises(CorruptMemoryError, match="empty"):
+        PerceptualMemory(path, backbone="b", dim=DIM)
+    assert path.stat().st_size == 0
+
+
+def test_a_new_memory_is_made_whole_with_nothing_left_beside_it(path: Path) -> None:
+    PerceptualMemory(path, backbone="b", dim=DIM).close()
+    assert sorted(p.name for p in path.parent.iterdir()) == [path.name]
+    with sqlite3.connect(path) as db:
+        assert dict(db.execute("SELECT key, value FROM meta"))["format"] == "apprentice-perceptual-memory"
+    db.close()
+
+
+@pytest.mark.parametrize("dim", ["sixteen", "-3", "0", "1e9"])
+def test_a_bad_stored_dimension_is_a_clear_error(path: Path, dim: str) -> None:
+    """F3: a bad ``meta.dim`` was a ValueError traceback even in ``knowledge list``."""
+    filled(path).close()
+    with sqlite3.connect(path) as db:
+        db.execute("UPDATE meta SET value = ? WHERE key = 'dim'", (dim,))
+    db.close()
+    before = path.read_bytes()
+    with pytest.raises(CorruptMemoryError, match="dimension"):
+        PerceptualMemory(path)
+    assert path.read_bytes() == before
+
+
+def _copy_while_open(memory: PerceptualMemory, target: Path) -> None:
+    """The memory's files as a kill -9 would leave them: the main file, the WAL and the commit record."""
+    for source in memory.path.parent.iterdir():
+        if source.name.startswith(memory.path.name) and not source.name.endswith("-shm"):
+            (target / source.name).write_bytes(source.read_bytes())
+
+
+def test_a_flipped_byte_in_the_wal_that_drops_a_commit_is_detected(path: Path, tmp_path: Path) -> None:
+    """SQLite ends a WAL at the first frame whose checksum fails: a flipped byte in the last
+    committed frame silently dropped the last object learned. The commit count recorded beside the
+    memory after each commit is checked at open, and the loss is said."""
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    with filled(path) as memory:
+        memory.learn("bowl", showing(7, 0))
+        _copy_while_open(memory, copy)
+    wal = copy / (path.name + "-wal")
+    data = bytearray(wal.read_bytes())
+    assert len(data) > 4096, "the last commit must still be in the WAL for this test"
+    data[-100] ^= 0xFF
+    wal.write_bytes(bytes(data))
+    with pytest.raises(LostChangesError, match="lost"):
+        PerceptualMemory(copy / path.name, backbone="resnet18-test", dim=DIM)
+    (copy / (path.name + ".commits")).unlink()  # the remedy the message names: accept it as it is
+    with PerceptualMemory(copy / path.name, backbone="resnet18-test", dim=DIM) as accepted:
+        assert "bowl" not in [s.label for s in accepted.labels()]
+
+
+def test_an_intact_wal_after_a_kill_is_no_loss(path: Path, tmp_path: Path) -> None:
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    with filled(path) as memory:
+        memory.learn("bowl", showing(7, 0))
+        _copy_while_open(memory, copy)
+    with PerceptualMemory(copy / path.name, backbone="resnet18-test", dim=DIM) as reopened:
+        assert [s.label for s in reopened.labels()] == ["mug", "cookies", "spoon", "bowl"]
