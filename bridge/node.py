@@ -12,21 +12,22 @@ the node keeps serving.
 from __future__ import annotations
 
 import functools
-import json
 import logging
 import threading
 from collections.abc import Callable, Iterable
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import zenoh
 
 from bridge import protocol
-from bridge.protocol import ProtocolError
+from bridge.protocol import Message, ProtocolError
 
 log = logging.getLogger(__name__)
 
 FIFO_CAPACITY = 256
 Payload = bytes
+Reply = Message | dict[str, Any]
+R = TypeVar("R", bound=Message)
 
 
 class RemoteError(RuntimeError):
@@ -115,8 +116,8 @@ class Node:
 
         self._spawn(f"{self.component}:{relative}", drain)
 
-    def serve(self, relative: str, handler: Callable[[Payload], dict[str, Any]]) -> None:
-        """Answer queries on ``relative`` with ``handler(payload) -> JSON object``."""
+    def serve(self, relative: str, handler: Callable[[Payload], Reply]) -> None:
+        """Answer queries on ``relative`` with ``handler(payload) -> reply message``."""
         queryable = self.session.declare_queryable(
             self.key(relative), zenoh.handlers.FifoChannel(FIFO_CAPACITY)
         )
@@ -131,9 +132,7 @@ class Node:
 
     # --- internals -----------------------------------------------------------------------------
 
-    def _answer(
-        self, relative: str, query: zenoh.Query, handler: Callable[[Payload], dict[str, Any]]
-    ) -> None:
+    def _answer(self, relative: str, query: zenoh.Query, handler: Callable[[Payload], Reply]) -> None:
         payload = query.payload.to_bytes() if query.payload is not None else b""
         try:
             reply = handler(payload)
@@ -144,7 +143,8 @@ class Node:
             log.exception("%s: request on %s failed", self.component, relative)
             query.reply_err(protocol.dumps(ProtocolError("internal", str(exc)).to_reply()))
         else:
-            query.reply(self.key(relative), protocol.dumps(reply))
+            body = reply.encode() if isinstance(reply, Message) else protocol.dumps(reply)
+            query.reply(self.key(relative), body)
 
     def _guard(self, relative: str, work: Callable[[], None]) -> None:
         try:
@@ -157,8 +157,10 @@ class Node:
             self._report(relative, ProtocolError("internal", str(exc)))
 
     def _report(self, relative: str, error: ProtocolError) -> None:
-        event = protocol.error_event(self.component, relative, error)
-        self.session.put(self.key(protocol.ERRORS), protocol.dumps(event))
+        if relative == protocol.ERRORS:  # a bad error event is not answered by another: no echo loop
+            return
+        event = protocol.ErrorEvent(self.component, relative, error.code, str(error))
+        self.session.put(self.key(protocol.ERRORS), event.encode())
 
     def _spawn(self, name: str, target: Callable[[], None]) -> None:
         worker = threading.Thread(target=target, name=name, daemon=True)
@@ -167,25 +169,37 @@ class Node:
 
 
 def request(session: zenoh.Session, key: str, payload: dict[str, Any], timeout: float) -> dict[str, Any]:
-    """Query ``key`` with a JSON payload and return the first reply's JSON object.
+    """Query ``key`` with a JSON payload and return the first reply's JSON object (untyped: for
+    tools and tests; nodes and ports use ``call``).
 
     Raises RemoteError for an error reply and RequestTimeout when nobody answers in time.
     """
-    for reply in session.get(key, payload=protocol.dumps(payload), timeout=timeout):
+    raw = _first_reply(session, key, protocol.dumps(payload), timeout)
+    return protocol.loads_object(key, raw, max(protocol.REPLY_SIZE.values()))
+
+
+def call(session: zenoh.Session, robot: str, message: Message, answer: type[R], timeout: float) -> R:
+    """Send a request message to its queryable and parse the reply as ``answer``.
+
+    Raises RemoteError for an error reply (or a reply that breaks its contract, code as the
+    ProtocolError's) and RequestTimeout when nobody answers in time.
+    """
+    relative = type(message).KEY
+    raw = _first_reply(session, protocol.key(robot, relative), message.encode(), timeout)
+    try:
+        return answer.parse(raw)
+    except ProtocolError as exc:
+        raise RemoteError(relative, exc.code, f"bad reply: {exc}") from None
+
+
+def _first_reply(session: zenoh.Session, key: str, payload: bytes, timeout: float) -> bytes:
+    for reply in session.get(key, payload=payload, timeout=timeout):
         if reply.ok is not None:
-            return json.loads(reply.ok.payload.to_bytes())
+            return reply.ok.payload.to_bytes()
         assert reply.err is not None
-        code, message = _error_fields(reply.err.payload.to_bytes())
+        code, message = protocol.reply_error(reply.err.payload.to_bytes())
         raise RemoteError(key, code, message)
     raise RequestTimeout(f"no reply from {key} within {timeout:.1f} s")
-
-
-def _error_fields(raw: bytes) -> tuple[str, str]:
-    try:
-        error = json.loads(raw)["error"]
-        return str(error["code"]), str(error["message"])
-    except (ValueError, KeyError, TypeError):
-        return "error", raw.decode(errors="replace")
 
 
 def watch_alive(session: zenoh.Session, robot: str, on_change: Callable[[str, bool], None]) -> Any:

@@ -7,8 +7,6 @@ component, which the manager answers politely.
 
 from __future__ import annotations
 
-import base64
-import json
 import logging
 import threading
 from collections.abc import Callable, Sequence
@@ -20,7 +18,7 @@ import numpy.typing as npt
 import zenoh
 
 from bridge import protocol
-from bridge.node import RemoteError, RequestTimeout, request
+from bridge.node import R, RemoteError, RequestTimeout, call, request
 from dialogue.ports import (
     CollectPurpose,
     CollectRequest,
@@ -65,7 +63,17 @@ class Client:
         self.robot = robot
         self.component = component
 
+    def call(self, message: protocol.Message, answer: type[R], timeout: float) -> R:
+        """Send a request message, parse the reply; any failure is a PortError naming the component."""
+        try:
+            return call(self.session, self.robot, message, answer, timeout)
+        except RequestTimeout:
+            raise PortError(self.component, "did not answer in time") from None
+        except RemoteError as exc:
+            raise PortError(self.component, str(exc)) from None
+
     def ask(self, relative: str, payload: dict[str, Any], timeout: float) -> dict[str, Any]:
+        """An untyped request (for tools); the ports use ``call``."""
         try:
             return request(self.session, protocol.key(self.robot, relative), payload, timeout)
         except RequestTimeout:
@@ -80,8 +88,8 @@ class ZenohUnderstanding(Client):
         self.timeout = timeouts.nlu_s
 
     def parse(self, text: str) -> Understood:
-        reply = self.ask(protocol.NLU_PARSE, {"text": text}, self.timeout)
-        return Understood(Intent.parse(reply["intent"]), float(reply["confidence"]), reply.get("entity"))
+        reply = self.call(protocol.ParseRequest(text), protocol.ParseReply, self.timeout)
+        return Understood(Intent.parse(reply.intent), reply.confidence, reply.entity)
 
 
 class ZenohMemory(Client):
@@ -94,31 +102,25 @@ class ZenohMemory(Client):
         if not collected:
             raise PortError("vision", "no views to learn from")
         features = np.concatenate([v.features for v in collected])
-        payload = {
-            "label": label,
-            "features": protocol.encode_array(features),
-            "backbone": collected[0].backbone,
-        }
-        self.ask(protocol.MEMORY_LEARN, payload, self.timeout)
+        request = protocol.LearnRequest(label, features, collected[0].backbone)
+        self.call(request, protocol.LearnReply, self.timeout)
 
     def recognise(self, views: object) -> Recognition:
         if not isinstance(views, CollectedViews) or not len(views.features):
             raise PortError("vision", "no views to recognise")
-        payload = {"features": protocol.encode_array(views.features), "backbone": views.backbone}
-        reply = self.ask(protocol.MEMORY_RECOGNIZE, payload, self.timeout)
-        return Recognition(reply["label"] if reply["known"] else None, float(reply["confidence"]))
+        request = protocol.RecognizeRequest(views.features, views.backbone)
+        reply = self.call(request, protocol.RecognizeReply, self.timeout)
+        return Recognition(reply.label if reply.known else None, reply.confidence)
 
     def forget(self, label: str) -> bool:
-        return bool(self.ask(protocol.MEMORY_FORGET, {"label": label}, self.timeout)["forgotten"])
+        return self.call(protocol.ForgetRequest(label), protocol.ForgetReply, self.timeout).forgotten
 
     def labels(self) -> list[KnownLabel]:
-        reply = self.ask(protocol.MEMORY_LABELS, {}, self.timeout)
-        return [
-            KnownLabel(item["label"], tuple(item["aliases"]), int(item["views"])) for item in reply["labels"]
-        ]
+        reply = self.call(protocol.LabelsRequest(), protocol.LabelsReply, self.timeout)
+        return [KnownLabel(item.label, item.aliases, item.views) for item in reply.labels]
 
     def alias(self, alias: str, label: str) -> None:
-        self.ask(protocol.MEMORY_ALIAS, {"alias": alias, "label": label}, self.timeout)
+        self.call(protocol.AliasRequest(alias, label), protocol.AliasReply, self.timeout)
 
 
 class ZenohPerception(Client):
@@ -136,28 +138,30 @@ class ZenohPerception(Client):
         self.on_collected: Callable[[CollectResult], None] = lambda _: None
         self.on_scene: Callable[[Scene], None] = lambda _: None
 
-    def update_scene(self, message: dict[str, Any]) -> None:
+    def update_scene(self, message: protocol.VisionObjects) -> None:
         """Called for every ``vision/objects`` message; see ``_on_table`` for what counts as an object."""
-        objects = self._on_table(message.get("objects", []))
+        objects = self._on_table(message.objects)
         # Vision's ``focus`` is the moved object *or else the largest*, so it is not used: among several
         # objects the focus is the only one vision flags ``moving`` (Scene.focus), otherwise none.
-        scene = Scene(tuple(SceneObject(str(o["track_id"]), o.get("moving") is True) for o in objects))
+        scene = Scene(tuple(SceneObject(str(o.track_id), o.moving) for o in objects))
         with self._lock:
             changed = scene != self._scene
             self._scene = scene
-            self._stamp = float(message.get("stamp", 0.0))
+            self._stamp = message.stamp
             self._lock.notify_all()
         if changed:
             self.on_scene(scene)
 
-    def _on_table(self, reported: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    def _on_table(self, reported: Sequence[protocol.SeenObject]) -> list[protocol.SeenObject]:
         """The objects the user can mean. Vision also reports untracked candidates (a hand alone, a
         speck), lost tracks while it waits to drop them, and young tracks that may still be the hand
         (the tracker drops those within SETTLED_FRAMES): a young track counts only when nothing
         settled is in view (an object just brought in)."""
-        visible = [o for o in reported if is_candidate(o)]
-        self._ages = {o["track_id"]: self._ages.get(o["track_id"], 0) + 1 for o in visible}
-        settled = [o for o in visible if self._ages[o["track_id"]] >= SETTLED_FRAMES]
+        visible = [o for o in reported if o.in_view and o.track_id is not None]
+        self._ages = {
+            o.track_id: self._ages.get(o.track_id, 0) + 1 for o in visible if o.track_id is not None
+        }
+        settled = [o for o in visible if self._ages.get(o.track_id or 0, 0) >= SETTLED_FRAMES]
         return settled or visible
 
     def scene(self) -> Scene:
@@ -179,49 +183,46 @@ class ZenohPerception(Client):
 
     def cancel_collect(self, request_id: int) -> None:
         self.session.put(
-            protocol.key(self.robot, protocol.VISION_CANCEL), protocol.dumps({"request_id": request_id})
+            protocol.key(self.robot, protocol.VISION_CANCEL), protocol.CollectCancel(request_id).encode()
         )
 
-    def progress(self, message: dict[str, Any]) -> None:
+    def progress(self, message: protocol.CollectProgress) -> None:
         """Called for every ``vision/progress`` message; the dialogue hears of views, not of the
         collection's start ("collected": 0, which is there for replays)."""
-        if int(message["collected"]) == 0:
+        if message.collected == 0:
             return
-        self.on_progress(
-            ViewsProgress(int(message["request_id"]), int(message["collected"]), int(message["needed"]))
-        )
+        self.on_progress(ViewsProgress(message.request_id, message.collected, message.needed))
 
     def _collect(self, collect: CollectRequest) -> None:
-        payload = {
-            "request_id": collect.request_id,
-            "count": collect.n_views,
-            "timeout_s": collect.timeout_s,
-            "track_id": collect.object_id,
-            "preview": self.previews,
-            # learning waits for the user to bring the object; a recognition says at once that none is there
-            "wait_for_object": collect.purpose == CollectPurpose.LEARN,
-        }
+        request = collect_request(collect, preview=self.previews)
         try:
-            reply = self.ask(protocol.VISION_COLLECT, payload, collect.timeout_s + self.grace)
-        except PortError as exc:
+            reply = self.call(request, protocol.CollectReply, collect.timeout_s + self.grace)
+            views = collected_views(reply)
+        except (PortError, protocol.ProtocolError) as exc:
             self.on_collected(CollectResult(collect.request_id, CollectStatus.FAILED, message=str(exc)))
             return
-        views = None
-        if reply.get("features") is not None:
-            features = protocol.decode_array(reply["features"], "features", ndim=2)
-            preview = base64.b64decode(reply["preview"]) if reply.get("preview") else None
-            views = CollectedViews(features, str(reply["backbone"]), preview)
-        status = CollectStatus(reply["status"])
-        self.on_collected(
-            CollectResult(
-                collect.request_id, status, views, int(reply.get("views", 0)), reply.get("message", "")
-            )
-        )
+        status = CollectStatus(reply.status)
+        self.on_collected(CollectResult(collect.request_id, status, views, reply.views, reply.message))
 
 
-def is_candidate(obj: dict[str, Any]) -> bool:
-    """A tracked object in view: not an untracked blob (a hand alone, a speck), not a lost track."""
-    return obj.get("track_id") is not None and int(obj.get("points") or 0) > 0 and obj.get("status") != "lost"
+def collect_request(collect: CollectRequest, *, preview: bool = False) -> protocol.CollectRequest:
+    """The one place a manager's collection becomes a ``vision/collect`` request: learning waits for
+    the user to bring the object, a recognition says at once that none is there."""
+    return protocol.CollectRequest(
+        request_id=collect.request_id,
+        count=collect.n_views,
+        timeout_s=collect.timeout_s,
+        track_id=collect.object_id,
+        preview=preview,
+        wait_for_object=collect.purpose == CollectPurpose.LEARN,
+    )
+
+
+def collected_views(reply: protocol.CollectReply) -> CollectedViews | None:
+    """The views handle of a collection's reply (None: no views were gathered)."""
+    if reply.features is None:
+        return None
+    return CollectedViews(reply.features, reply.backbone, reply.preview_png())
 
 
 class ZenohSpeech:
@@ -230,7 +231,7 @@ class ZenohSpeech:
         self.stamp = stamp
 
     def say(self, text: str) -> None:
-        self.publisher.put(protocol.dumps(protocol.SpeechOut(text, self.stamp()).to_json()))
+        self.publisher.put(protocol.SpeechOut(text, self.stamp()).encode())
 
 
 class ZenohStateListener:
@@ -238,14 +239,14 @@ class ZenohStateListener:
         self.publisher = publisher
 
     def on_state(self, change: StateChange) -> None:
-        message = {
-            "state": change.state,
-            "previous": change.previous,
-            "trigger": change.trigger,
-            "label": change.label,
-            "collected": change.collected,
-            "total": change.total,
-            "stamp": change.stamp,
-            "details": change.details,
-        }
-        self.publisher.put(json.dumps(message).encode())
+        message = protocol.DialogueState(
+            state=change.state,
+            previous=change.previous,
+            trigger=change.trigger,
+            label=change.label,
+            collected=change.collected,
+            total=change.total,
+            stamp=change.stamp,
+            details=tuple((str(k), str(v)) for k, v in change.details.items()),
+        )
+        self.publisher.put(message.encode())

@@ -21,7 +21,6 @@ replayed frame by frame in file order.
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import struct
 import threading
@@ -154,7 +153,7 @@ class _Listener:
         def count(sample: zenoh.Sample) -> None:
             with self._changed:
                 if OUTPUT_KEYS[index] == protocol.SPEECH_OUT:
-                    self.said.append(json.loads(sample.payload.to_bytes())["text"])
+                    self.said.append(protocol.SpeechOut.parse(sample.payload.to_bytes()).text)
                 self.counts[index] += 1
                 self._changed.notify_all()
 
@@ -162,7 +161,7 @@ class _Listener:
 
     def _on_objects(self, sample: zenoh.Sample) -> None:
         with self._changed:
-            self.processed = float(json.loads(sample.payload.to_bytes()).get("stamp", 0.0))
+            self.processed = protocol.VisionObjects.parse(sample.payload.to_bytes()).stamp
             self._changed.notify_all()
 
     def wait_lines(self, count: int, timeout: float) -> bool:
@@ -244,7 +243,7 @@ class _Replayer:
 
     def _expect(self, record: Record) -> None:
         self.recorded_lines += 1
-        self.turns[-1].expected.append(json.loads(record.payload)["text"])
+        self.turns[-1].expected.append(protocol.SpeechOut.parse(record.payload).text)
 
     def _in_step(self, in_step: bool, record: Record) -> None:
         if not in_step and not self.diverged:
@@ -259,7 +258,7 @@ class _Replayer:
                 self.listener.wait_processed(_stamp(record), FRAME_TIMEOUT_S)
         else:
             self.speech_out.put(record.payload)
-            self.turns.append(Turn(user=json.loads(record.payload)["text"]))
+            self.turns.append(Turn(user=protocol.SpeechIn.parse(record.payload).text))
 
     def result(self) -> ReplayResult:
         self.listener.wait_lines(self.recorded_lines, self.timeout)
@@ -295,12 +294,12 @@ def lockstep_cues(path: Path) -> list[Cue]:
                 frame_at[_stamp(record)] = len(cues)
             cues.append(Cue(position, tuple(counts)))
         elif record.key == protocol.VISION_OBJECTS:
-            processed.add(float(record.json().get("stamp", -1.0)))
+            processed.add(protocol.VisionObjects.parse(record.payload).stamp)
         elif record.key == protocol.VISION_PROGRESS:
-            message = record.json()
-            if message.get("collected") == 0:
+            message = protocol.CollectProgress.parse(record.payload)
+            if message.collected == 0:
                 start = (position, tuple(counts))
-            index = frame_at.get(message.get("frame_stamp", -1.0))
+            index = frame_at.get(message.frame_stamp if message.frame_stamp is not None else -1.0)
             if start is not None and index is not None and cues[index].after < start[0]:
                 cues[index] = Cue(*start)
     if processed:  # frames live vision never processed are not replayed

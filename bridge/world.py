@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
 import logging
 import socket
 import tempfile
@@ -40,7 +39,7 @@ from bridge.ports import (
     ZenohSpeech,
     ZenohStateListener,
     ZenohUnderstanding,
-    is_candidate,
+    collected_views,
 )
 from bridge.service import ServiceConfig, camera_options, factories
 from dialogue.checker import ScriptWorld
@@ -129,11 +128,11 @@ class RobotService:
         if scene == EMPTY_SCENE:
             self.table.wait(lambda objects: True, SCENE_FRAMES)
         else:
-            self.table.wait(lambda objects: any(is_candidate(o) for o in objects), APPEAR_FRAMES)
+            self.table.wait(lambda objects: any(o.in_view for o in objects), APPEAR_FRAMES)
 
     def _switch(self, scene: str, frames: int | None) -> None:
-        request: dict[str, Any] = {"scene": scene} if frames is None else {"scene": scene, "frames": frames}
-        Client(self.client, ROBOT, "camera").ask(protocol.CAMERA_SCENE, request, timeout=120.0)
+        request = protocol.SceneRequest(scene, frames)
+        Client(self.client, ROBOT, "camera").call(request, protocol.SceneReply, timeout=120.0)
         self._scene = scene  # a limited showing may still be on: the next show clears the table too
 
     def teach(self, label: str, scene: str) -> int:
@@ -151,12 +150,12 @@ class RobotService:
     def _collect(self, scene: str) -> CollectedViews:
         self.show(scene)
         vision = Client(self.client, ROBOT, "vision")
-        payload = {"request_id": 0, "count": self.teaching.views, "timeout_s": self.teaching.timeout_s}
-        reply = vision.ask(protocol.VISION_COLLECT, payload, self.teaching.timeout_s + 10.0)
-        if reply["features"] is None:
-            raise PortError("vision", f"no views of {scene} to teach from ({reply['status']})")
-        features = protocol.decode_array(reply["features"], "features", ndim=2)
-        return CollectedViews(features, reply["backbone"])
+        request = protocol.CollectRequest(0, self.teaching.views, self.teaching.timeout_s)
+        reply = vision.call(request, protocol.CollectReply, self.teaching.timeout_s + 10.0)
+        views = collected_views(reply)
+        if views is None:
+            raise PortError("vision", f"no views of {scene} to teach from ({reply.status})")
+        return views
 
     def close(self) -> None:
         self.table.close()
@@ -174,7 +173,7 @@ class TableWatch:
     """What vision reports on ``vision/objects``, for waiting until a scene change has taken effect."""
 
     def __init__(self, client: zenoh.Session) -> None:
-        self._objects: list[dict[str, Any]] = []
+        self._objects: tuple[protocol.SeenObject, ...] = ()
         self._frames = 0
         self._changed = threading.Condition()
         self._subscriber = client.declare_subscriber(
@@ -182,13 +181,13 @@ class TableWatch:
         )
 
     def _update(self, payload: bytes) -> None:
-        objects = json.loads(payload).get("objects", [])
+        objects = protocol.VisionObjects.parse(payload).objects
         with self._changed:
-            self._objects = [o for o in objects if o.get("track_id") is not None]
+            self._objects = tuple(o for o in objects if o.track_id is not None)
             self._frames += 1
             self._changed.notify_all()
 
-    def wait(self, done: Callable[[list[dict[str, Any]]], bool], frames: int) -> bool:
+    def wait(self, done: Callable[[tuple[protocol.SeenObject, ...]], bool], frames: int) -> bool:
         """Until a processed frame's tracked objects satisfy ``done``, for at most ``frames`` frames."""
         with self._changed:
             start = self._frames
@@ -249,11 +248,11 @@ class ScriptedWorld:
         self._subscribers = [
             client.declare_subscriber(
                 protocol.key(ROBOT, protocol.VISION_OBJECTS),
-                lambda s: self.perception.update_scene(json.loads(s.payload.to_bytes())),
+                lambda s: self.perception.update_scene(protocol.VisionObjects.parse(s.payload.to_bytes())),
             ),
             client.declare_subscriber(
                 protocol.key(ROBOT, protocol.VISION_PROGRESS),
-                lambda s: self.perception.progress(json.loads(s.payload.to_bytes())),
+                lambda s: self.perception.progress(protocol.CollectProgress.parse(s.payload.to_bytes())),
             ),
         ]
         self.service.table.wait(lambda objects: True, 1)  # the manager's scene is current

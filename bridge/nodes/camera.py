@@ -25,7 +25,6 @@ import threading
 import time
 from collections import OrderedDict
 from collections.abc import Iterator
-from typing import Any
 
 import zenoh
 
@@ -41,7 +40,6 @@ LOOP_LIMIT = 300  # frames a looped source may have (a synthetic showing has 30)
 CACHED_SCENES = 16  # showings kept in memory (a 30-frame 640x480 showing is ~65 MB)
 FINITE_KINDS = ("synthetic:", "pcd:", "images:")  # short sources, looped; the others play once
 EMPTY_SCENE = "synthetic:empty"
-MAX_SHOWN_FRAMES = 100_000
 
 
 class CameraNode(Node):
@@ -94,24 +92,16 @@ class CameraNode(Node):
         self._cache.move_to_end(scene)
         return showing.play()
 
-    def _on_scene(self, payload: Payload) -> dict[str, Any]:
-        request = protocol.loads_object(protocol.CAMERA_SCENE, payload)
-        scene, frames, then = request.get("scene"), request.get("frames"), request.get("then", EMPTY_SCENE)
-        if not isinstance(scene, str) or not scene or not isinstance(then, str) or not then:
-            raise ProtocolError("malformed", f"{protocol.CAMERA_SCENE}: 'scene' must be a source spec")
-        if frames is not None and (
-            isinstance(frames, bool) or not isinstance(frames, int) or not 1 <= frames <= MAX_SHOWN_FRAMES
-        ):
-            raise ProtocolError(
-                "malformed", f"{protocol.CAMERA_SCENE}: 'frames' must be 1..{MAX_SHOWN_FRAMES}"
-            )
+    def _on_scene(self, payload: Payload) -> protocol.SceneReply:
+        request = protocol.SceneRequest.parse(payload)
+        scene, frames = request.scene, request.frames
         stream = self._first_checked(scene)
         if frames is not None:
-            stream = itertools.chain(itertools.islice(stream, frames), self._first_checked(then))
+            stream = itertools.chain(itertools.islice(stream, frames), self._first_checked(request.then))
         with self._switch:
             self._scene = scene
             self._frames = stream
-        return {"scene": scene, "published": self.published}
+        return protocol.SceneReply(scene, self.published)
 
     def _first_checked(self, scene: str) -> Iterator[RGBDFrame]:
         """The scene's frames, its first one read here so a bad scene fails in the reply, not later."""
@@ -123,11 +113,10 @@ class CameraNode(Node):
         return itertools.chain([first], frames)
 
     def _on_objects(self, payload: Payload) -> None:
-        stamp = protocol.loads_object(protocol.VISION_OBJECTS, payload).get("stamp")
-        if isinstance(stamp, int | float) and not isinstance(stamp, bool):
-            with self._processed:
-                self._processed_stamp = max(self._processed_stamp, float(stamp))
-                self._processed.notify_all()
+        stamp = protocol.VisionObjects.parse(payload).stamp
+        with self._processed:
+            self._processed_stamp = max(self._processed_stamp, stamp)
+            self._processed.notify_all()
 
     def _wait_processed(self, stamp: float) -> None:
         """Paced mode: until vision reported the frame stamped ``stamp`` (or the pace time-out)."""

@@ -6,10 +6,8 @@ the other components, feeds them to the manager as events, and drives the manage
 
 from __future__ import annotations
 
-import json
 import logging
 import time
-from typing import Any
 
 import zenoh
 
@@ -66,10 +64,8 @@ class DialogueNode(Node):
         self.perception.on_collected = manager.on_views_collected
         self.perception.on_scene = manager.on_scene
         self.subscribe(protocol.SPEECH_IN, self._on_speech)
-        self.subscribe(
-            protocol.VISION_OBJECTS, lambda p: self.perception.update_scene(json.loads(p)), latest_only=True
-        )
-        self.subscribe(protocol.VISION_PROGRESS, lambda p: self.perception.progress(json.loads(p)))
+        self.subscribe(protocol.VISION_OBJECTS, self._on_objects, latest_only=True)
+        self.subscribe(protocol.VISION_PROGRESS, self._on_progress)
         self.subscribe(protocol.ERRORS, self._on_error)
         self._declared.append(watch_alive(self.session, self.robot, self._on_alive))
         self._spawn("dialogue:timers", self._drive_timers)
@@ -78,6 +74,12 @@ class DialogueNode(Node):
         heard = protocol.SpeechIn.parse(payload)
         assert self.manager is not None
         self.manager.on_user_utterance(heard.text, heard.source, heard.confidence)
+
+    def _on_objects(self, payload: Payload) -> None:
+        self.perception.update_scene(protocol.VisionObjects.parse(payload))
+
+    def _on_progress(self, payload: Payload) -> None:
+        self.perception.progress(protocol.CollectProgress.parse(payload))
 
     def _on_alive(self, component: str, up: bool) -> None:
         if component not in WATCHED or self.manager is None:
@@ -88,9 +90,9 @@ class DialogueNode(Node):
             self.manager.on_component_down(component)
 
     def _on_error(self, payload: Payload) -> None:
-        event: dict[str, Any] = json.loads(payload)
-        if event.get("component") == "nlu" and event.get("error", {}).get("code") == "restarted":
-            log.warning("the NLU server was restarted: %s", event["error"].get("message"))
+        event = protocol.ErrorEvent.parse(payload)
+        if event.component == "nlu" and event.code == "restarted":
+            log.warning("the NLU server was restarted: %s", event.message)
             if self.manager is not None:  # the user hears that understanding was down, and is back
                 self.manager.on_component_down("nlu")
                 self.manager.on_component_up("nlu")

@@ -22,4 +22,4 @@ class EchoNode(Node):
     def _on_speech(self, payload: Payload) -> None:
         heard = protocol.SpeechIn.parse(payload)
         reply = protocol.SpeechOut(text=f"You said: {heard.text}", stamp=time.time())
-        self._out.put(protocol.dumps(reply.to_json()))
+        self._out.put(reply.encode())

@@ -7,7 +7,6 @@ said (text, source, confidence) and a ``Voice`` renders what the robot says. Lea
 
 from __future__ import annotations
 
-import json
 import logging
 import threading
 import time
@@ -110,7 +109,7 @@ class ConversationNode(Node):
                 break
             message = protocol.SpeechIn(heard.text, heard.source, heard.confidence, stamp=time.time())
             self.replied.clear()
-            self._speech_in.put(protocol.dumps(message.to_json()))
+            self._speech_in.put(message.encode())
             self.replied.wait(timeout=60.0)  # the next prompt comes after the robot's answer
         self.finished.set()
 
@@ -119,7 +118,6 @@ class ConversationNode(Node):
         self.replied.set()
 
     def _on_state(self, payload: Payload) -> None:
-        state = json.loads(payload)
-        total = state.get("total") or 0
-        if state.get("state") == "learning" and total and self.on_progress:
-            self.on_progress(int(state.get("collected", 0)), int(total))
+        state = protocol.DialogueState.parse(payload)
+        if state.state == "learning" and state.total and self.on_progress:
+            self.on_progress(state.collected, state.total)

@@ -72,16 +72,12 @@ class MemoryNode(Node):
 
         return run
 
-    def _features(self, relative: str, request: dict[str, Any]) -> Any:
-        backbone = request.get("backbone")
-        if not isinstance(backbone, str) or not backbone:
-            raise ProtocolError("malformed", f"{relative}: 'backbone' must name the features' backbone")
+    def _check_backbone(self, relative: str, backbone: str) -> None:
         if self.memory.backbone not in (None, backbone):
             raise ProtocolError(
                 "backbone_mismatch",
                 f"{relative}: features from {backbone!r}, memory holds {self.memory.backbone!r}",
             )
-        return protocol.decode_array(request.get("features"), "features", ndim=2)
 
     def _learning_memory(self, backbone: str, dim: int) -> PerceptualMemory:
         """The memory, reopened naming its backbone the first time it learns."""
@@ -91,70 +87,47 @@ class MemoryNode(Node):
             self._backbone_named = True
         return self.memory
 
-    def _learn(self, payload: Payload) -> dict[str, Any]:
-        request = protocol.loads_object(protocol.MEMORY_LEARN, payload)
-        label = _label(request, "label", protocol.MEMORY_LEARN)
-        features = self._features(protocol.MEMORY_LEARN, request)
-        memory = self._learning_memory(request["backbone"], int(features.shape[1]))
-        result = memory.learn(label, features)
-        return {
-            "label": result.label,
-            "created": result.created,
-            "views": result.views,
-            "nodes": result.nodes,
-        }
+    def _learn(self, payload: Payload) -> protocol.LearnReply:
+        """Features were checked by the protocol: finite, each view's norm bounded (no overflow in
+        the learner's L2 normalisation, so no all-zero weights)."""
+        request = protocol.LearnRequest.parse(payload)
+        self._check_backbone(protocol.MEMORY_LEARN, request.backbone)
+        memory = self._learning_memory(request.backbone, int(request.features.shape[1]))
+        result = memory.learn(request.label, request.features)
+        return protocol.LearnReply(result.label, result.created, result.views, result.nodes)
 
-    def _recognize(self, payload: Payload) -> dict[str, Any]:
-        request = protocol.loads_object(protocol.MEMORY_RECOGNIZE, payload)
-        features = self._features(protocol.MEMORY_RECOGNIZE, request)
+    def _recognize(self, payload: Payload) -> protocol.RecognizeReply:
+        request = protocol.RecognizeRequest.parse(payload)
+        self._check_backbone(protocol.MEMORY_RECOGNIZE, request.backbone)
         if not len(self.memory.learner):
-            return {
-                "label": None,
-                "best": None,
-                "known": False,
-                "confidence": 0.0,
-                "distance": None,
-                "ranking": [],
-            }
-        answer = self.memory.recognize(features)
-        return {
-            "label": answer.label if answer.known else None,
-            "best": answer.label,
-            "known": answer.known,
-            "confidence": answer.confidence,
-            "distance": answer.distance,
-            "ranking": [{"label": r.label, "distance": r.distance, "score": r.score} for r in answer.ranking],
-        }
-
-    def _forget(self, payload: Payload) -> dict[str, Any]:
-        request = protocol.loads_object(protocol.MEMORY_FORGET, payload)
-        label = _label(request, "label", protocol.MEMORY_FORGET)
-        try:
-            return {"label": self.memory.forget(label), "forgotten": True}
-        except UnknownLabelError:
-            return {"label": label, "forgotten": False}
-
-    def _labels(self, payload: Payload) -> dict[str, Any]:
-        protocol.loads_object(protocol.MEMORY_LABELS, payload or b"{}")
-        return {
-            "labels": [
-                {"label": s.label, "aliases": list(s.aliases), "nodes": s.nodes, "views": s.views}
-                for s in self.memory.labels()
-            ]
-        }
-
-    def _alias(self, payload: Payload) -> dict[str, Any]:
-        request = protocol.loads_object(protocol.MEMORY_ALIAS, payload)
-        alias = _label(request, "alias", protocol.MEMORY_ALIAS)
-        label = self.memory.alias(alias, _label(request, "label", protocol.MEMORY_ALIAS))
-        aliases = next((s.aliases for s in self.memory.labels() if s.label == label), ())
-        return {"label": label, "aliases": list(aliases)}
-
-
-def _label(request: dict[str, Any], name: str, relative: str) -> str:
-    value = request.get(name)
-    if not isinstance(value, str) or not value.strip() or len(value) > 200:
-        raise ProtocolError(
-            "malformed", f"{relative}: {name!r} must be a non-empty string of at most 200 characters"
+            return protocol.RecognizeReply(None, None, False, 0.0, None)
+        answer = self.memory.recognize(request.features)
+        return protocol.RecognizeReply(
+            label=answer.label if answer.known else None,
+            best=answer.label,
+            known=answer.known,
+            confidence=answer.confidence,
+            distance=answer.distance,
+            ranking=tuple(protocol.Candidate(r.label, r.distance, r.score) for r in answer.ranking),
         )
-    return value.strip()
+
+    def _forget(self, payload: Payload) -> protocol.ForgetReply:
+        label = protocol.ForgetRequest.parse(payload).label
+        try:
+            return protocol.ForgetReply(self.memory.forget(label), True)
+        except UnknownLabelError:
+            return protocol.ForgetReply(label, False)
+
+    def _labels(self, payload: Payload) -> protocol.LabelsReply:
+        protocol.LabelsRequest.parse(payload or b"{}")
+        return protocol.LabelsReply(
+            tuple(
+                protocol.LabelInfo(s.label, tuple(s.aliases), s.nodes, s.views) for s in self.memory.labels()
+            )
+        )
+
+    def _alias(self, payload: Payload) -> protocol.AliasReply:
+        request = protocol.AliasRequest.parse(payload)
+        label = self.memory.alias(request.alias, request.label)
+        aliases = next((s.aliases for s in self.memory.labels() if s.label == label), ())
+        return protocol.AliasReply(label, tuple(aliases))

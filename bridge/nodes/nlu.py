@@ -6,8 +6,6 @@ When the Rasa server dies and is restarted, the node publishes an ``errors`` eve
 
 from __future__ import annotations
 
-from typing import Any
-
 import zenoh
 
 from bridge import protocol
@@ -39,16 +37,20 @@ class NLUNode(Node):
         if self._owns_backend:
             self.backend.close()
 
-    def _parse(self, payload: Payload) -> dict[str, Any]:
-        request = protocol.loads_object(protocol.NLU_PARSE, payload)
-        text = request.get("text")
-        if not isinstance(text, str):
-            raise protocol.ProtocolError("malformed", f"{protocol.NLU_PARSE}: 'text' must be a string")
+    def _parse(self, payload: Payload) -> protocol.ParseReply:
+        request = protocol.ParseRequest.parse(payload)  # at most MAX_TEXT characters
         try:
-            result = self.backend.parse(text)
+            result = self.backend.parse(request.text)
         except NLUError as exc:  # the Rasa server died twice: say so, do not guess
             raise protocol.ProtocolError("unavailable", str(exc)) from None
-        return {**result.to_dict(), "backend": self.backend.name}
+        return protocol.ParseReply(
+            text=result.text,
+            intent=result.intent,
+            confidence=round(result.confidence, 4),
+            entity=result.entity,
+            ranking=tuple(protocol.Ranked(s.name, round(s.confidence, 4)) for s in result.ranking),
+            backend=self.backend.name,
+        )
 
     def _restarted(self, reason: str) -> None:
         self._report(protocol.NLU_PARSE, protocol.ProtocolError("restarted", reason))

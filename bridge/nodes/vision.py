@@ -15,7 +15,6 @@ import logging
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -24,14 +23,11 @@ from PIL import Image
 
 from bridge import protocol
 from bridge.node import Node, Payload
-from bridge.protocol import ProtocolError
 from vision.features import FeatureExtractor, FeatureInput, make_extractor
 from vision.pipeline import FrameResult, ObjectReport, PipelineConfig, VisionPipeline
 from vision.preprocess import View
 
 log = logging.getLogger(__name__)
-MAX_VIEWS = 200
-MAX_TIMEOUT_S = 600.0
 
 
 @dataclass(frozen=True)
@@ -95,7 +91,7 @@ class VisionNode(Node):
         result = self.pipeline.process(frame)
         self.frames_processed += 1
         try:
-            self._objects.put(protocol.dumps(objects_message(result, frame.frame_id)))
+            self._objects.put(protocol.VisionObjects.from_result(result, frame.frame_id).encode())
         except zenoh.ZError:  # the node is closing while this frame was processed
             if not self.stopping.is_set():
                 raise
@@ -140,14 +136,21 @@ class VisionNode(Node):
 
     # --- collection -----------------------------------------------------------------------------
 
-    def _on_collect(self, payload: Payload) -> dict[str, Any]:
-        collection, timeout = self._parse_collect(payload)
+    def _on_collect(self, payload: Payload) -> protocol.CollectReply:
+        request = protocol.CollectRequest.parse(payload)
+        collection = Collection(
+            request.request_id,
+            request.count,
+            None if request.track_id is None else int(request.track_id),
+            preview=request.preview,
+            wait_for_object=request.wait_for_object,
+        )
         with self._lock:
             if self._collection is not None and not self._collection.done.is_set():
                 self._finish(self._collection, "failed")  # a newer request supersedes it
             self._collection = collection
             self._publish_progress(collection, None)  # "collected": 0, before any frame can add a view
-        finished = collection.done.wait(timeout)
+        finished = collection.done.wait(request.timeout_s)
         status = collection.status if finished else "timeout"
         with self._lock:
             if self._collection is collection:
@@ -156,68 +159,31 @@ class VisionNode(Node):
 
     def _publish_progress(self, collection: Collection, frame_stamp: float | None) -> None:
         """``frame_stamp``: the frame the newest view came from (a replay matches it to the recording)."""
-        progress = {
-            "request_id": collection.request_id,
-            "collected": len(collection.views),
-            "needed": collection.needed,
-            "stamp": time.time(),
-            "frame_stamp": frame_stamp,
-        }
-        self._progress.put(protocol.dumps(progress))
-
-    def _parse_collect(self, payload: Payload) -> tuple[Collection, float]:
-        request = protocol.loads_object(protocol.VISION_COLLECT, payload)
-        request_id, count, timeout = (
-            request.get("request_id", 0),
-            request.get("count"),
-            request.get("timeout_s"),
+        progress = protocol.CollectProgress(
+            collection.request_id, len(collection.views), collection.needed, time.time(), frame_stamp
         )
-        if not isinstance(request_id, int) or not isinstance(count, int) or not 1 <= count <= MAX_VIEWS:
-            raise ProtocolError("malformed", f"{protocol.VISION_COLLECT}: count must be 1..{MAX_VIEWS}")
-        if (
-            isinstance(timeout, bool)
-            or not isinstance(timeout, int | float)
-            or not 0 < timeout <= MAX_TIMEOUT_S
-        ):
-            raise ProtocolError(
-                "malformed", f"{protocol.VISION_COLLECT}: timeout_s must be in (0, {MAX_TIMEOUT_S}]"
-            )
-        track = request.get("track_id")
-        try:
-            track_id = None if track is None else int(track)
-        except (TypeError, ValueError):
-            raise ProtocolError("malformed", f"{protocol.VISION_COLLECT}: bad track_id {track!r}") from None
-        collection = Collection(
-            request_id,
-            count,
-            track_id,
-            preview=bool(request.get("preview")),
-            wait_for_object=bool(request.get("wait_for_object")),
-        )
-        return collection, float(timeout)
+        self._progress.put(progress.encode())
 
-    def _reply(self, collection: Collection, status: str) -> dict[str, Any]:
+    def _reply(self, collection: Collection, status: str) -> protocol.CollectReply:
         views = collection.views[: collection.needed]
-        features = self.features(views) if views else None
-        return {
-            "request_id": collection.request_id,
-            "status": status,
-            "track_id": None if collection.track_id is None else str(collection.track_id),
-            "views": len(views),
-            "message": "",
-            "backbone": self.backbone,
-            "features": None if features is None else protocol.encode_array(features),
-            "preview": preview_png(views) if collection.preview and views else None,
-        }
+        return protocol.CollectReply(
+            request_id=collection.request_id,
+            status=status,
+            track_id=None if collection.track_id is None else str(collection.track_id),
+            views=len(views),
+            backbone=self.backbone,
+            features=self.features(views) if views else None,
+            preview=preview_png(views) if collection.preview and views else None,
+        )
 
     def features(self, views: list[View]) -> npt.NDArray[np.float32]:
         return self.extractor([FeatureInput.from_view(v) for v in views])
 
     def _on_cancel(self, payload: Payload) -> None:
-        request = protocol.loads_object(protocol.VISION_CANCEL, payload)
+        request = protocol.CollectCancel.parse(payload)
         with self._lock:
             collection = self._collection
-        if collection is not None and collection.request_id == request.get("request_id"):
+        if collection is not None and collection.request_id == request.request_id:
             self._finish(collection, "failed")
 
 
@@ -248,33 +214,3 @@ def wanted_object(result: FrameResult) -> int | None:
     if len(objects) > 1 and not any(o.moving for o in objects):
         return None
     return result.focus_id
-
-
-def objects_message(result: FrameResult, frame_id: str) -> dict[str, Any]:
-    """The ``vision/objects`` payload of one processed frame (see docs/PROTOCOL.md)."""
-    plane = None
-    if result.plane is not None:
-        plane = {
-            "coefficients": [float(c) for c in result.plane.coefficients],
-            "inliers": result.plane.inliers,
-        }
-    return {
-        "stamp": result.stamp,
-        "frame_id": frame_id,
-        "status": result.status.value,
-        "plane": plane,
-        "focus": result.focus_id,
-        "objects": [
-            {
-                "track_id": o.track_id,
-                "status": o.status,
-                "bbox": list(o.bbox),
-                "centroid": [float(c) for c in o.centroid],
-                "points": o.point_count,
-                "flags": list(o.flags),
-                "moving": o.moving,
-                "mask": protocol.encode_mask(o.mask),
-            }
-            for o in result.objects
-        ],
-    }

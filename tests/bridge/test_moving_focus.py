@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 import zenoh
 
+from bridge import protocol
 from bridge.config import ZenohSettings
-from bridge.nodes.vision import Collection, VisionNode, objects_message, wanted_object
+from bridge.nodes.vision import Collection, VisionNode, wanted_object
 from bridge.ports import SETTLED_FRAMES, Timeouts, ZenohPerception
 from dialogue.ports import Scene
 from vision.pipeline import FrameResult, ObjectReport
@@ -32,13 +33,27 @@ def perception(session: zenoh.Session) -> ZenohPerception:
 
 
 def _obj(track_id: int | None, moving: object = False, status: str = "tracking") -> dict[str, Any]:
-    return {"track_id": track_id, "status": status, "points": 900, "flags": [], "moving": moving}
+    return {
+        "track_id": track_id,
+        "status": status,
+        "bbox": [0, 0, 10, 10],
+        "centroid": [0.0, 0.0, 0.8],
+        "points": 900,
+        "flags": [],
+        "moving": moving,
+    }
+
+
+def _message(objects: list[dict[str, Any]], stamp: float, focus: int | None) -> protocol.VisionObjects:
+    """A vision/objects message as it comes off the wire (parsed and checked by the protocol)."""
+    raw = protocol.dumps({"stamp": stamp, "frame_id": "camera", "focus": focus, "objects": objects})
+    return protocol.VisionObjects.parse(raw)
 
 
 def _feed(perception: ZenohPerception, *objects: dict[str, Any], focus: int | None = 1) -> Scene:
     """The same vision/objects message for long enough that every track has settled."""
     for i in range(SETTLED_FRAMES):
-        perception.update_scene({"stamp": float(i), "focus": focus, "objects": list(objects)})
+        perception.update_scene(_message(list(objects), float(i), focus))
     return perception.scene()
 
 
@@ -63,8 +78,10 @@ def test_a_lost_or_untracked_mover_does_not_count(perception: ZenohPerception) -
 
 
 @pytest.mark.parametrize("flag", ["yes", 1, None, [True]])
-def test_a_malformed_moving_bit_means_not_moving(perception: ZenohPerception, flag: object) -> None:
-    assert _feed(perception, _obj(1), _obj(2, moving=flag)).focus is None
+def test_a_malformed_moving_bit_is_refused(perception: ZenohPerception, flag: object) -> None:
+    with pytest.raises(protocol.ProtocolError) as refused:
+        _feed(perception, _obj(1), _obj(2, moving=flag))
+    assert refused.value.code == "malformed" and "moving" in str(refused.value)
 
 
 def test_a_message_without_moving_bits_is_ambiguous(perception: ZenohPerception) -> None:
@@ -97,8 +114,8 @@ def test_vision_publishes_each_objects_moving_bit_and_the_dialogue_reads_it(
     perception: ZenohPerception,
 ) -> None:
     result = _result(_report(1, False), _report(2, True), _report(None, False), focus=2)
-    message = objects_message(result, "camera")
-    assert [o["moving"] for o in message["objects"]] == [False, True, False]
+    message = protocol.VisionObjects.parse(protocol.VisionObjects.from_result(result, "camera").encode())
+    assert [o.moving for o in message.objects] == [False, True, False]
     for _ in range(SETTLED_FRAMES):
         perception.update_scene(message)
     focus = perception.scene().focus

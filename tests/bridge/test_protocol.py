@@ -1,0 +1,158 @@
+"""Every key of docs/PROTOCOL.md has its message class, and the docs and the code agree."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from bridge import protocol
+
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "PROTOCOL.md"
+TEXT = DOCS.read_text()
+
+
+def _sections() -> dict[str, str]:
+    """Each ``### `` section of the Keys chapter, by the keys its heading names."""
+    out: dict[str, str] = {}
+    for section in TEXT.split("\n### ")[1:]:
+        heading = section.split("\n", 1)[0]
+        for name in re.findall(r"`([^`]+)`", heading.split(" — ")[0]):
+            out[name] = section
+    return out
+
+
+def _section_of(relative: str) -> str:
+    sections = _sections()
+    if relative in sections:
+        return sections[relative]
+    return next(s for s in sections.values() if f"**`{relative}`**" in s)  # vision/progress, vision/cancel
+
+
+def test_every_documented_key_has_its_message_class() -> None:
+    documented = set(_sections())
+    coded = set(protocol.MESSAGES) | set(protocol.BINARY_KEYS) | set(protocol.TOKEN_KEYS)
+    bold = {k for k in protocol.MESSAGES if f"**`{k}`**" in TEXT}
+    assert documented | bold == coded
+
+
+def test_the_generated_table_in_the_docs_is_the_codes() -> None:
+    begin, end = "<!-- BEGIN generated: bridge.protocol.message_table() -->\n", "\n<!-- END generated -->"
+    assert begin in TEXT, "docs/PROTOCOL.md lost its generated table"
+    table = TEXT.split(begin, 1)[1].split(end, 1)[0]
+    assert table == protocol.message_table(), "regenerate the table: protocol.message_table()"
+
+
+@pytest.mark.parametrize("relative", list(protocol.MESSAGES))
+def test_every_field_of_a_key_is_documented_in_its_section(relative: str) -> None:
+    section = _section_of(relative)
+    for cls in protocol.MESSAGES[relative]:
+        names = [f.name for f in fields(cls)]  # type: ignore[arg-type]
+        if cls is protocol.ErrorEvent:  # described under "Error handling", its error nested
+            names, section = ["component", "key", "error", "code", "message"], TEXT
+        missing = [n for n in names if f'"{n}"' not in section and f"`{n}`" not in section]
+        assert not missing, f"{cls.__name__}: fields {missing} are not in the docs' {relative} section"
+
+
+EXAMPLES: list[protocol.Message] = [
+    protocol.SpeechIn("What is this?", "asr", 0.93, 1.5),
+    protocol.SpeechOut("It's a shampoo.", 2.0),
+    protocol.CollectRequest(7, 30, 20.0, "3", True, True),
+    protocol.CollectProgress(7, 12, 30, 3.0, 2.5),
+    protocol.CollectCancel(7),
+    protocol.SceneRequest("synthetic:mug", 10, "synthetic:empty"),
+    protocol.SceneReply("synthetic:mug", 12),
+    protocol.ParseRequest("This is a box of cookies"),
+    protocol.ParseReply("x", "request_learn", 0.97, "box", (protocol.Ranked("request_learn", 0.97),)),
+    protocol.LearnReply("mug", True, 30, 12),
+    protocol.RecognizeReply("mug", "mug", True, 0.8, 0.1, (protocol.Candidate("mug", 0.1, 0.8),)),
+    protocol.ForgetRequest("mug"),
+    protocol.ForgetReply("mug", True),
+    protocol.LabelsRequest(),
+    protocol.LabelsReply((protocol.LabelInfo("mug", ("cup",), 3, 30),)),
+    protocol.AliasRequest("cup", "mug"),
+    protocol.AliasReply("mug", ("cup",)),
+    protocol.DialogueState("learning", "confirming_label", "confirm", "mug", 12, 30, 4.0, (("a", "b"),)),
+    protocol.ErrorEvent("nlu", "nlu/parse", "restarted", "the server died"),
+]
+
+
+@pytest.mark.parametrize("message", EXAMPLES, ids=lambda m: type(m).__name__)
+def test_every_message_survives_its_own_round_trip(message: protocol.Message) -> None:
+    assert type(message).parse(message.encode()) == message
+
+
+def test_feature_messages_round_trip() -> None:
+    features = np.random.default_rng(0).normal(size=(3, 8)).astype(np.float32)
+    learn = protocol.LearnRequest.parse(protocol.LearnRequest("mug", features, "bb").encode())
+    assert learn.label == "mug" and np.array_equal(learn.features, features)
+    reply = protocol.CollectReply(1, "complete", "3", 3, "bb", features)
+    assert np.array_equal(protocol.CollectReply.parse(reply.encode()).features, features)
+
+
+def _refused(cls: type[protocol.Message], payload: Any) -> protocol.ProtocolError:
+    raw = payload if isinstance(payload, bytes) else protocol.dumps(payload)
+    with pytest.raises(protocol.ProtocolError) as refused:
+        cls.parse(raw)
+    return refused.value
+
+
+def test_deep_nesting_is_malformed_on_every_key() -> None:
+    """F6: 1500 levels used to end in RecursionError, answered with code ``internal``."""
+    deep = b'{"text":' + b"[" * 1500 + b"]" * 1500 + b"}"
+    for classes in protocol.MESSAGES.values():
+        assert _refused(classes[0], deep).code == "malformed"
+    shallow_but_over = b'{"text":' + b"[" * (protocol.MAX_DEPTH + 1) + b"]" * (protocol.MAX_DEPTH + 1) + b"}"
+    assert "nested" in str(_refused(protocol.SpeechIn, shallow_but_over))
+
+
+def test_nlu_text_beyond_ten_kib_is_refused() -> None:
+    """F7: 10,241 characters used to be parsed."""
+    assert protocol.ParseRequest.parse(protocol.dumps({"text": "a" * 10 * 1024})).text
+    assert _refused(protocol.ParseRequest, {"text": "a" * (10 * 1024 + 1)}).code == "too_large"
+
+
+@pytest.mark.parametrize("value", [3e38, 0.0, 1e7])
+def test_features_that_cannot_be_normalised_are_refused(value: float) -> None:
+    """F8: all-3e38 views are finite float32 whose norm overflows; zero views have no direction."""
+    features = protocol.encode_array(np.full((2, 16), value, np.float32))
+    for cls in (protocol.LearnRequest, protocol.RecognizeRequest):
+        error = _refused(cls, {"label": "mug", "features": features, "backbone": "bb"})
+        assert error.code == "malformed" and "norm" in str(error)
+
+
+def test_collect_limits() -> None:
+    """F9: a collection may not ask for 200 views for 120 s."""
+    good = {"request_id": 1, "count": 30, "timeout_s": 30.0}
+    assert protocol.CollectRequest.parse(protocol.dumps(good)).count == 30
+    assert "count" in str(
+        _refused(protocol.CollectRequest, {**good, "count": protocol.MAX_COLLECT_VIEWS + 1})
+    )
+    too_long = {**good, "timeout_s": protocol.MAX_COLLECT_TIMEOUT_S + 1}
+    assert "timeout_s" in str(_refused(protocol.CollectRequest, too_long))
+    assert "track_id" in str(_refused(protocol.CollectRequest, {**good, "track_id": "../x"}))
+
+
+@pytest.mark.parametrize(
+    "payload",
+    [
+        {"stamp": float("nan"), "objects": []},
+        {"stamp": 1.0, "objects": [{"track_id": 1}]},
+        {"stamp": 1.0, "objects": "many"},
+        {"stamp": "now", "objects": []},
+        {"objects": []},
+    ],
+)
+def test_bad_vision_objects_are_refused(payload: dict[str, Any]) -> None:
+    raw = protocol.json.dumps(payload).encode()  # NaN as the JSON constant a hostile client sends
+    assert _refused(protocol.VisionObjects, raw).code == "malformed"
+
+
+def test_a_reply_is_checked_against_its_own_limit() -> None:
+    big = protocol.dumps({"labels": [], "pad": "x" * (8 * protocol.KIB)})
+    assert protocol.LabelsReply.parse(big).labels == ()
+    assert _refused(protocol.LabelsRequest, big).code == "too_large"
