@@ -1,0 +1,73 @@
+"""What ``--view`` and ``--save`` (bridge.view.options) start: a view node in the verb's own process,
+on its Zenoh session, with Rerun's web viewer (its URL printed) and/or an .rrd file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import signal
+import sys
+import threading
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import zenoh
+
+from bridge.view.scene import SceneLogger, ViewConfig
+from bridge.view.server import ViewerServer, open_stream
+
+
+@dataclass
+class View:
+    """A running view: its node, and the viewer's URL where one is served."""
+
+    scene: SceneLogger
+    server: ViewerServer | None
+
+    @property
+    def url(self) -> str | None:
+        return None if self.server is None else self.server.url
+
+    def hold(self, what: str) -> None:
+        """Keep the view up (after the verb's work is done, or as the verb), until Ctrl-C or SIGTERM."""
+        print(f"{what}; Ctrl-C to quit", file=sys.stderr, flush=True)
+        stop = threading.Event()
+        previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+        try:
+            stop.wait()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def attached_view(session: zenoh.Session, robot: str, args: argparse.Namespace) -> Iterator[View | None]:
+    """The view the flags ask for, running on ``session`` for ``robot`` (None: no flag given)."""
+    from bridge.view.node import ViewNode
+
+    if not args.view and args.save is None:
+        yield None
+        return
+    if args.view_rate <= 0:
+        raise ValueError("--view-rate must be positive")
+    server = ViewerServer(args.view_address, args.view_port) if args.view else None
+    try:
+        stream = open_stream(server, args.save)
+        scene = SceneLogger(stream, ViewConfig(max_hz=args.view_rate))
+        node = ViewNode(session, robot, scene=scene)
+        node.start()
+        if server is not None:
+            print(f"view: open {server.url}", file=sys.stderr, flush=True)
+        try:
+            yield View(scene, server)
+        finally:
+            node.close()
+            stream.flush(timeout_sec=10.0)
+            stream.disconnect()
+            if args.save is not None:
+                print(f"view saved to {args.save}", file=sys.stderr)
+    finally:
+        if server is not None:
+            server.close()

@@ -1,0 +1,70 @@
+"""The view node: joins the bus like any other node, only listens, and draws it in Rerun.
+
+It subscribes to the camera (drop-oldest, so it never holds the camera back), vision's reports
+and progress, both sides of the dialogue and its states, and the memory's recognitions; it asks
+``memory/labels`` (a query, so it changes nothing) when the dialogue changes state, for each
+label's GWR nodes and showings. Every payload is parsed with the typed classes of bridge.protocol.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import zenoh
+
+from bridge import protocol
+from bridge.node import Node, Payload, RemoteError, RequestTimeout, call
+from bridge.protocol import (
+    CollectProgress,
+    DialogueState,
+    LabelsReply,
+    LabelsRequest,
+    ProtocolError,
+    RecognizeReply,
+    SpeechIn,
+    SpeechOut,
+    VisionObjects,
+)
+from bridge.view.scene import SceneLogger
+
+log = logging.getLogger(__name__)
+LABELS_TIMEOUT_S = 2.0
+MEMORY_RECOGNIZED = getattr(protocol, "MEMORY_RECOGNIZED", "memory/recognized")
+
+
+class ViewNode(Node):
+    component = "view"
+
+    def __init__(self, session: zenoh.Session, robot: str, *, scene: SceneLogger) -> None:
+        super().__init__(session, robot)
+        self.scene = scene
+
+    def setup(self) -> None:
+        self.subscribe(protocol.CAMERA_RGBD, self.scene.frame, latest_only=True)
+        self.subscribe(protocol.VISION_OBJECTS, lambda p: self.scene.objects(VisionObjects.parse(p)))
+        self.subscribe(protocol.VISION_PROGRESS, lambda p: self.scene.progress(CollectProgress.parse(p)))
+        self.subscribe(protocol.SPEECH_IN, lambda p: self.scene.heard(SpeechIn.parse(p)))
+        self.subscribe(protocol.SPEECH_OUT, lambda p: self.scene.said(SpeechOut.parse(p)))
+        self.subscribe(protocol.DIALOGUE_STATE, self._on_state)
+        self.subscribe(MEMORY_RECOGNIZED, self._on_recognized)
+        self._spawn("view:labels", self.ask_labels)
+
+    def _on_state(self, payload: Payload) -> None:
+        self.scene.state(DialogueState.parse(payload))
+        self.ask_labels()
+
+    def _on_recognized(self, payload: Payload) -> None:
+        obj = protocol.loads_object(MEMORY_RECOGNIZED, payload)
+        threshold = obj.get("threshold")
+        if threshold is not None and not isinstance(threshold, int | float):
+            raise ProtocolError("malformed", f"{MEMORY_RECOGNIZED}: threshold must be a number")
+        self.scene.recognized(RecognizeReply.from_json(obj), None if threshold is None else float(threshold))
+
+    def ask_labels(self) -> None:
+        """What the memory knows now; nothing when no memory node answers (it may run elsewhere, later)."""
+        try:
+            reply = call(self.session, self.robot, LabelsRequest(), LabelsReply, LABELS_TIMEOUT_S)
+        except (RequestTimeout, RemoteError) as exc:
+            log.debug("view: no labels from memory: %s", exc)
+            return
+        self.scene.labels(reply)
