@@ -14,11 +14,18 @@ the same machine maps it instead of receiving it over TCP), ``express`` (bytes, 
 from the user's "Yes." to "I finished learning ..." for 30 views with the real nodes (a live camera
 at 15 Hz on the synthetic scene, vision, the shipped backbone, memory, builtin NLU), over
 ``--episodes`` showings; ``--episodes 0`` skips it.
+
+``view_overhead`` (``--view-runs``, default on): the paced run again with a view node (bridge.view)
+in the receiving process, drawing into a served Rerun viewer as ``--view`` does, against the same
+run without: the frames' latency and rate, and the CPU seconds per second the receiving process
+and the viewer server spend. The synthetic frames are noise with no vision reports, so the view
+draws colour (JPEG-compressed) and depth only, at its bounded rate.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import socket
@@ -28,6 +35,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -49,6 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--variants", default=",".join(VARIANTS), help=f"comma-separated, of {VARIANTS}")
     parser.add_argument("--no-max-rate", action="store_true", help="skip the as-fast-as-possible run")
     parser.add_argument("--episodes", type=int, default=3, help="learning episodes timed for learn_episode_s")
+    parser.add_argument("--no-view-runs", action="store_true", help="skip the with/without viewer runs")
     parser.add_argument("--publish", help=argparse.SUPPRESS)  # internal: run as the publisher subprocess
     parser.add_argument("--variant", default="bytes", help=argparse.SUPPRESS)
     parser.add_argument("--shm-transport", action="store_true", help=argparse.SUPPRESS)
@@ -67,15 +76,33 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             runs[f"{variant}@max"] = measure(variant, 0.0, args.seconds).to_json()
         runs["bytes@max,shm-off"] = measure("bytes", 0.0, args.seconds, shm_transport=False).to_json()
     main = runs[f"{variants[0]}@{args.rate:g}Hz"]
+    overhead = None if args.no_view_runs else view_overhead(args.rate, args.seconds)
     return {
         "frame_latency_ms_p50": main["latency_ms_p50"],
         "frame_latency_ms_p95": main["latency_ms_p95"],
         "frame_rate_hz": main["delivered_hz"],
         "control_lost": sum(r["control_lost"] for r in runs.values()),
         **learn_episodes(args.episodes),
+        "view_overhead": overhead,
         "frame_bytes": main["frame_bytes"],
         "copy_costs_ms": copy_costs(),
         "runs": runs,
+    }
+
+
+def view_overhead(rate: float, seconds: float) -> dict[str, Any]:
+    """The paced ``bytes`` run without and with a view node drawing into a served viewer."""
+    without = measure("bytes", rate, seconds)
+    with_view = measure("bytes", rate, seconds, view=True)
+    keys = ("delivered_hz", "latency_ms_p50", "latency_ms_p95")
+    return {
+        "without": {**{k: without.to_json()[k] for k in keys}, "cpu_s_per_s": without.cpu_s_per_s},
+        "with": {
+            **{k: with_view.to_json()[k] for k in keys},
+            "cpu_s_per_s": with_view.cpu_s_per_s,
+            "viewer_server_cpu_s_per_s": with_view.server_cpu_s_per_s,
+            "frames_drawn": with_view.frames_drawn,
+        },
     }
 
 
@@ -120,6 +147,9 @@ class RunResult:
     duration_s: float = 0.0
     probed: int = 0
     probed_shm: int = 0
+    cpu_s_per_s: float | None = None  # CPU time of the receiving process per second of the run
+    server_cpu_s_per_s: float | None = None  # and of the Rerun viewer server, with a view
+    frames_drawn: int = 0
 
     def to_json(self) -> dict[str, Any]:
         lat = sorted(self.latencies_ms)
@@ -139,8 +169,11 @@ class RunResult:
         }
 
 
-def measure(variant: str, rate: float, seconds: float, *, shm_transport: bool = True) -> RunResult:
-    """One run: a publisher subprocess, this process subscribing through bridge.node."""
+def measure(
+    variant: str, rate: float, seconds: float, *, shm_transport: bool = True, view: bool = False
+) -> RunResult:
+    """One run: a publisher subprocess, this process subscribing through bridge.node (``view``: with
+    a view node drawing into a served Rerun viewer beside it)."""
     import zenoh
 
     from bridge import protocol
@@ -185,7 +218,7 @@ def measure(variant: str, rate: float, seconds: float, *, shm_transport: bool = 
         shm_probe = session.declare_subscriber(
             protocol.key(ROBOT, protocol.CAMERA_RGBD), lambda s: _note_shm(result, s)
         )
-        with Receiver(session, ROBOT):
+        with Receiver(session, ROBOT), _view_attached(session, view) as viewer:
             command = [
                 sys.executable,
                 "-m",
@@ -202,10 +235,13 @@ def measure(variant: str, rate: float, seconds: float, *, shm_transport: bool = 
             if shm_transport:
                 command.append("--shm-transport")
             proc = subprocess.Popen(command)
+            cpu = _CpuClock(viewer.server_pid if viewer is not None else None)
             try:
                 finished = done.wait(timeout=seconds + 30)
             finally:
                 proc.wait(timeout=30)
+            result.cpu_s_per_s, result.server_cpu_s_per_s = cpu.per_second()
+            result.frames_drawn = viewer.scene.frames_drawn if viewer is not None else 0
             if not finished:
                 raise RuntimeError(
                     f"the publisher of run {variant}@{rate} never finished (rc {proc.returncode})"
@@ -213,6 +249,57 @@ def measure(variant: str, rate: float, seconds: float, *, shm_transport: bool = 
             time.sleep(0.2)  # let the last frames drain
         shm_probe.undeclare()
     return result
+
+
+@dataclass
+class _Viewer:
+    scene: Any
+    server_pid: int
+
+
+@contextlib.contextmanager
+def _view_attached(session: Any, view: bool) -> Iterator[_Viewer | None]:
+    """A view node on ``session`` drawing into a served Rerun viewer (no browser attached)."""
+    if not view:
+        yield None
+        return
+    from bridge.view.node import ViewNode
+    from bridge.view.scene import SceneLogger
+    from bridge.view.server import ViewerServer, open_stream
+
+    server = ViewerServer()
+    stream = open_stream(server, None)
+    scene = SceneLogger(stream)
+    try:
+        with ViewNode(session, ROBOT, scene=scene):
+            yield _Viewer(scene, server.pid)
+    finally:
+        stream.disconnect()
+        server.close()
+
+
+class _CpuClock:
+    """CPU seconds per wall second of this process (all its threads) and of another process."""
+
+    def __init__(self, other_pid: int | None) -> None:
+        import psutil
+
+        self._other = psutil.Process(other_pid) if other_pid is not None else None
+        self._started = time.perf_counter()
+        self._cpu = time.process_time()
+        self._other_cpu = self._other_time()
+
+    def _other_time(self) -> float:
+        if self._other is None:
+            return 0.0
+        times = self._other.cpu_times()
+        return float(times.user + times.system)
+
+    def per_second(self) -> tuple[float, float | None]:
+        wall = time.perf_counter() - self._started
+        mine = round((time.process_time() - self._cpu) / wall, 3)
+        other = round((self._other_time() - self._other_cpu) / wall, 3) if self._other is not None else None
+        return mine, other
 
 
 def _note_shm(result: RunResult, sample: Any) -> None:
