@@ -21,8 +21,10 @@ class DialogueConfig:
     min_learn_views: int = 10  # after a loss or time-out, learn anyway from at least this many views
     views_timeout_s: float = 30.0  # waiting for views (recognising / learning)
     reappear_timeout_s: float = 15.0  # waiting for a lost object to come back during learning
-    answer_timeout_s: float = 20.0  # waiting for the user to answer a question
+    answer_timeout_s: float = 20.0  # waiting for the user to answer a spoken question
+    typed_answer_timeout_s: float | None = None  # after typed input (chat: typing is slower); None: the same
     confident_recognition: float = 0.6  # below this a recognition is phrased as a question
+    doubt_recognition: float = 0.6  # taught a name, the object recognised this surely as another: ask
     asr_min_confidence: float = 0.5  # below this a spoken utterance is asked again
     alias_similarity: float = 0.7  # label similarity from which "is a cup the same as the mug?" is asked
     confirm_labels: bool = True  # ask "Did you say X?" before learning (the paper always does)
@@ -37,9 +39,16 @@ class DialogueConfig:
                 raise ConfigError(f"{name} must be at least 1")
         if not 0 <= self.min_learn_views <= self.learn_views:
             raise ConfigError("min_learn_views must be within [0, learn_views]")
-        for name in ("views_timeout_s", "reappear_timeout_s", "answer_timeout_s"):
-            if getattr(self, name) <= 0:
+        for name in ("views_timeout_s", "reappear_timeout_s", "answer_timeout_s", "typed_answer_timeout_s"):
+            value = getattr(self, name)
+            if value is not None and value <= 0:
                 raise ConfigError(f"{name} must be positive")
+
+    def answer_timeout(self, source: str) -> float:
+        """How long a question waits for an answer after input from ``source`` ("typed" or "asr")."""
+        if source == "typed" and self.typed_answer_timeout_s is not None:
+            return self.typed_answer_timeout_s
+        return self.answer_timeout_s
 
     @classmethod
     def field_names(cls) -> frozenset[str]:
@@ -57,6 +66,8 @@ class DialogueConfig:
 
 
 def _coerce(name: str, type_name: str, value: Any) -> Any:
+    if type_name.endswith(" | None"):
+        return None if value is None else _coerce(name, type_name.removesuffix(" | None"), value)
     if type_name == "bool":
         if isinstance(value, bool):
             return value

@@ -28,7 +28,9 @@ REQUIRED = frozenset(
         "nothing_to_cancel", "rephrase", "offer_help", "repeat", "not_now", "nothing_pending",
         "answer_please", "answer_timeout", "forget_timeout", "choose_timeout", "component_down",
         "component_back",
-        "component_unavailable", "internal_error",
+        "component_unavailable", "internal_error", "name_looks_wrong", "not_learned", "doubt_timeout",
+        "known_item", "known_item_aliases", "confirm_forget_all", "forgot_all", "kept_all",
+        "forget_all_timeout", "you_are_welcome",
     }
 )  # fmt: skip
 

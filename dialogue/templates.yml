@@ -20,6 +20,11 @@ same_as_known: "Is {a_label} the same as the {known}?"
 alias_merged: "Ok, I will remember that {a_label} is the same as the {known}."
 alias_declined: "Ok, {a_label} is something new for me."
 
+# a name that looks wrong: the object is recognised, surely, as another known one
+name_looks_wrong: "I thought this was the {known}. Is it really {a_label}?"
+not_learned: "Ok, I won't learn it as {a_label}."
+doubt_timeout: "I didn't get an answer, so I didn't learn the {label}."
+
 # learning
 show_me: "Ok, could you show me the {label}?"
 finished_learning: "I finished learning the {label}."
@@ -43,14 +48,21 @@ forgot: "Ok, I forgot the {label}."
 kept: "Ok, I will keep the {label}."
 forget_unknown: "I don't know anything called {label}."
 forget_which: "Which object should I forget?"
+confirm_forget_all: "Do you want me to forget everything I know?"
+forgot_all: "Ok, I forgot everything."
+kept_all: "Ok, I will keep everything I know."
+forget_all_timeout: "I didn't get an answer, so I kept everything I know."
 
 # knowledge
 known_labels: "I know {labels}."
+known_item: "the {label}"
+known_item_aliases: "the {label} (also called {labels})"
 known_nothing: "I don't know any objects yet."
 
 # social
 greet: "Hello! Show me an object and ask me what it is, or tell me its name."
 goodbye: "Goodbye!"
+you_are_welcome: "You're welcome!"
 help: "You can show me an object and ask \"What is this?\", teach me with \"This is a mug\", ask what I know, or tell me to forget an object. Say cancel to stop."
 cancelled: "Ok, I stopped."
 nothing_to_cancel: "There is nothing to cancel."

@@ -12,7 +12,9 @@ def register(verbs: argparse._SubParsersAction) -> None:
 
     graph = actions.add_parser("graph", help="draw the state machine (format from the suffix: png, svg, pdf)")
     graph.add_argument("--out", required=True, help="output file, e.g. dialogue.png")
-    graph.add_argument("--no-conditions", action="store_true", help="leave the conditions off the arrows")
+    shown = graph.add_mutually_exclusive_group()
+    shown.add_argument("--conditions", action="store_true", help="write each row's conditions on its arrow")
+    shown.add_argument("--no-conditions", action="store_true", help="triggers only on the arrows (default)")
     graph.set_defaults(func=_graph)
 
     check = actions.add_parser("check", help="validate dialogue-script YAML files (see docs/DIALOGUE.md)")
@@ -29,7 +31,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
 def _graph(args: argparse.Namespace) -> int:
     from dialogue.graph import draw
 
-    print(draw(args.out, show_conditions=not args.no_conditions))
+    print(draw(args.out, show_conditions=args.conditions))
     return 0
 
 

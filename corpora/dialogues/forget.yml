@@ -8,7 +8,7 @@ dialogues:
       - user: "Yes."
         robot: Ok, I forgot the apple.
       - user: What objects do you know?
-        robot: I know banana.
+        robot: I know the banana.
     expect: {knowledge: [banana], state: idle}
 
   - name: forgetting is declined
@@ -19,7 +19,7 @@ dialogues:
       - user: "No."
         robot: Ok, I will keep the banana.
       - user: What do you know?
-        robot: I know apple and banana.
+        robot: I know the apple and the banana.
     expect: {knowledge: [apple, banana]}
 
   - name: forgetting something unknown

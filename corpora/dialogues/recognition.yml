@@ -105,12 +105,12 @@ dialogues:
         robot: I can't see the object any more.
     expect: {state: idle}
 
-  - name: a recognition nobody answers
+  - name: a recognition nobody answers ends without a word
+    # "It's a banana." is a statement, not a question: no "I didn't get an answer" after it.
     knowledge: [banana]
     camera: synthetic:banana
     turns:
       - user: What is this?
         robot: It's a banana.
       - wait: 25
-        robot: I didn't get an answer, so let's leave it for now.
     expect: {state: idle}

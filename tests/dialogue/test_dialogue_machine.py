@@ -6,8 +6,9 @@ import pytest
 from dialogue_fakes import Rig
 
 from dialogue.config import DialogueConfig
-from dialogue.machine import STATES, TRANSITIONS, clean_label
+from dialogue.machine import STATES, TRANSITIONS, DialogueManager, clean_label
 from dialogue.ports import CollectPurpose, CollectStatus, Intent, Recognition, Scene, SceneObject, Understood
+from dialogue.table import INPUTS
 
 SEVERAL = Scene((SceneObject("a"), SceneObject("b")))
 
@@ -198,10 +199,21 @@ def test_feedback_rejection_without_name() -> None:
 def test_feedback_time_out() -> None:
     rig = Rig()
     rig.teach("mug")
+    rig.memory.answer = Recognition("mug", 0.3)
+    rig.user("recognize")
+    assert rig.views() == ["I think it's a mug?"]
+    assert rig.advance(21) == ["I didn't get an answer, so let's leave it for now."]
+    assert rig.state == "idle"
+
+
+def test_a_statement_is_not_followed_by_an_unanswered_question() -> None:
+    # "It's a mug." asked nothing: the feedback window closes without "I didn't get an answer".
+    rig = Rig()
+    rig.teach("mug")
     rig.memory.answer = Recognition("mug", 0.9)
     rig.user("recognize")
-    rig.views()
-    assert rig.advance(21) == ["I didn't get an answer, so let's leave it for now."]
+    assert rig.views() == ["It's a mug."]
+    assert rig.advance(21) == []
     assert rig.state == "idle"
 
 
@@ -522,7 +534,11 @@ def test_list_known() -> None:
     rig = Rig()
     assert rig.user("list_known") == ["I don't know any objects yet."]
     rig.teach("mug", "bowl", "apple")
-    assert rig.user("list_known") == ["I know apple, bowl and mug."]
+    assert rig.user("list_known") == ["I know the apple, the bowl and the mug."]
+    rig.memory.aliases.update({"cup": "mug", "coffee mug": "mug"})
+    assert rig.user("list_known") == [
+        "I know the apple, the bowl and the mug (also called coffee mug and cup)."
+    ]
 
 
 def test_help_and_greeting_reprompt_a_pending_question() -> None:
@@ -630,14 +646,23 @@ def test_stale_and_foreign_results_are_ignored() -> None:
 # --- the table itself ------------------------------------------------------------------------------------
 
 
-def test_every_state_is_reachable_and_every_callback_exists() -> None:
+def test_every_state_is_reachable_and_every_callback_and_sentence_exists() -> None:
     rig = Rig()
     dests = {t["dest"] for t in TRANSITIONS if t["dest"]}
     assert set(STATES) - {"idle"} <= dests
-    for transition in TRANSITIONS:
-        for key in ("prepare", "conditions", "unless", "after"):
-            if key in transition:
-                assert callable(getattr(rig.manager, transition[key])), transition
+    for transition in TRANSITIONS + INPUTS:
+        for key in ("prepare", "conditions", "unless", "before", "after"):
+            names = transition.get(key, [])
+            for name in [names] if isinstance(names, str) else names:
+                assert callable(getattr(rig.manager, name)), transition
+        if "say" in transition:
+            assert transition["say"] in rig.manager.templates.texts, transition
+
+
+def test_no_say_wrappers_and_no_prepare_callbacks() -> None:
+    # What the robot says is the rows' say=; preparations that only ran on a group's first row are gone.
+    assert not [name for name in vars(DialogueManager) if name.startswith("say_")]
+    assert not [t for t in TRANSITIONS if "prepare" in t]
 
 
 def test_state_changes_are_published() -> None:
