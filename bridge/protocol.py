@@ -44,6 +44,7 @@ MEMORY_RECOGNIZE = "memory/recognize"
 MEMORY_FORGET = "memory/forget"
 MEMORY_LABELS = "memory/labels"
 MEMORY_ALIAS = "memory/alias"
+MEMORY_RECOGNIZED = "memory/recognized"
 DIALOGUE_STATE = "dialogue/state"
 ERRORS = "errors"
 ALIVE = "alive"
@@ -67,6 +68,7 @@ MAX_SIZE = {
     MEMORY_FORGET: 4 * KIB,
     MEMORY_LABELS: 4 * KIB,
     MEMORY_ALIAS: 4 * KIB,
+    MEMORY_RECOGNIZED: 256 * KIB,
     DIALOGUE_STATE: 16 * KIB,
     ERRORS: 64 * KIB,
 }
@@ -92,6 +94,10 @@ class ProtocolError(ValueError):
 
     def to_reply(self) -> dict[str, Any]:
         return ErrorReply(self.code, str(self)).to_json()
+
+    def encode_reply(self) -> bytes:
+        """The payload of the error reply a queryable answers with."""
+        return dumps(self.to_reply())
 
 
 def key(robot: str, relative: str) -> str:
@@ -918,6 +924,29 @@ class RecognizeReply(Message):
 
 
 @dataclass(frozen=True)
+class Recognized(Message):
+    """Published by the memory after each recognition: the reply it gave and the open-set threshold
+    the score was held against (None: open set off), for viewers; the reply itself only reaches
+    the one who asked."""
+
+    KEY: ClassVar[str] = MEMORY_RECOGNIZED
+    KIND: ClassVar[str] = "topic"
+    answer: RecognizeReply
+    threshold: float | None
+    stamp: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {**self.answer.to_json(), "threshold": self.threshold, "stamp": self.stamp}
+
+    @classmethod
+    def from_json(cls, obj: dict[str, Any]) -> Recognized:
+        f = Fields(MEMORY_RECOGNIZED, obj)
+        return cls(
+            RecognizeReply.from_json(obj), f.optional_number("threshold"), f.number("stamp", default=0.0)
+        )
+
+
+@dataclass(frozen=True)
 class ForgetRequest(Message):
     KEY: ClassVar[str] = MEMORY_FORGET
     KIND: ClassVar[str] = "request"
@@ -969,15 +998,28 @@ class LabelInfo:
     aliases: tuple[str, ...]
     nodes: int
     views: int
+    showings: int = 0  # learning episodes the class was taught in
 
     def to_json(self) -> dict[str, Any]:
-        return {"label": self.label, "aliases": list(self.aliases), "nodes": self.nodes, "views": self.views}
+        return {
+            "label": self.label,
+            "aliases": list(self.aliases),
+            "nodes": self.nodes,
+            "views": self.views,
+            "showings": self.showings,
+        }
 
     @classmethod
     def from_json(cls, obj: Any) -> LabelInfo:
         f = Fields(f"{MEMORY_LABELS}.labels", obj)
         aliases = f.strings("aliases", MAX_RANKING, default=[])
-        return cls(f.label("label"), aliases, f.integer("nodes"), f.integer("views"))
+        return cls(
+            f.label("label"),
+            aliases,
+            f.integer("nodes"),
+            f.integer("views"),
+            f.integer("showings", default=0),
+        )
 
 
 @dataclass(frozen=True)
@@ -1126,6 +1168,7 @@ MESSAGES: dict[str, tuple[type[Message], ...]] = {
     NLU_PARSE: (ParseRequest, ParseReply),
     MEMORY_LEARN: (LearnRequest, LearnReply),
     MEMORY_RECOGNIZE: (RecognizeRequest, RecognizeReply),
+    MEMORY_RECOGNIZED: (Recognized,),
     MEMORY_FORGET: (ForgetRequest, ForgetReply),
     MEMORY_LABELS: (LabelsRequest, LabelsReply),
     MEMORY_ALIAS: (AliasRequest, AliasReply),

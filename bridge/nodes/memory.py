@@ -7,6 +7,8 @@ the middle of a learning episode leaves the knowledge of the episodes before it 
 from __future__ import annotations
 
 import logging
+import math
+import time
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +45,7 @@ class MemoryNode(Node):
         )
 
     def setup(self) -> None:
+        self._recognized = self.publisher(protocol.MEMORY_RECOGNIZED)
         self.serve(protocol.MEMORY_LEARN, self._guarded(self._learn))
         self.serve(protocol.MEMORY_RECOGNIZE, self._guarded(self._recognize))
         self.serve(protocol.MEMORY_FORGET, self._guarded(self._forget))
@@ -102,7 +105,7 @@ class MemoryNode(Node):
         if not len(self.memory.learner):
             return protocol.RecognizeReply(None, None, False, 0.0, None)
         answer = self.memory.recognize(request.features)
-        return protocol.RecognizeReply(
+        reply = protocol.RecognizeReply(
             label=answer.label if answer.known else None,
             best=answer.label,
             known=answer.known,
@@ -110,6 +113,17 @@ class MemoryNode(Node):
             distance=answer.distance,
             ranking=tuple(protocol.Candidate(r.label, r.distance, r.score) for r in answer.ranking),
         )
+        self._publish_recognized(reply)
+        return reply
+
+    def _publish_recognized(self, reply: protocol.RecognizeReply) -> None:
+        """The answer for viewers (``memory/recognized``), with the threshold it was held against."""
+        threshold = self.memory.config.unknown_threshold
+        finite = threshold if math.isfinite(threshold) else None
+        try:
+            self._recognized.put(protocol.Recognized(reply, finite, time.time()).encode())
+        except zenoh.ZError as exc:  # closing: the one who asked still gets the reply
+            log.warning("memory/recognized not published: %s", exc)
 
     def _forget(self, payload: Payload) -> protocol.ForgetReply:
         label = protocol.ForgetRequest.parse(payload).label
@@ -122,7 +136,8 @@ class MemoryNode(Node):
         protocol.LabelsRequest.parse(payload or b"{}")
         return protocol.LabelsReply(
             tuple(
-                protocol.LabelInfo(s.label, tuple(s.aliases), s.nodes, s.views) for s in self.memory.labels()
+                protocol.LabelInfo(s.label, tuple(s.aliases), s.nodes, s.views, s.episodes)
+                for s in self.memory.labels()
             )
         )
 

@@ -19,8 +19,7 @@ from bridge.protocol import (
     DialogueState,
     LabelsReply,
     LabelsRequest,
-    ProtocolError,
-    RecognizeReply,
+    Recognized,
     SpeechIn,
     SpeechOut,
     VisionObjects,
@@ -29,7 +28,6 @@ from bridge.view.scene import SceneLogger
 
 log = logging.getLogger(__name__)
 LABELS_TIMEOUT_S = 2.0
-MEMORY_RECOGNIZED = getattr(protocol, "MEMORY_RECOGNIZED", "memory/recognized")
 
 
 class ViewNode(Node):
@@ -46,19 +44,12 @@ class ViewNode(Node):
         self.subscribe(protocol.SPEECH_IN, lambda p: self.scene.heard(SpeechIn.parse(p)))
         self.subscribe(protocol.SPEECH_OUT, lambda p: self.scene.said(SpeechOut.parse(p)))
         self.subscribe(protocol.DIALOGUE_STATE, self._on_state)
-        self.subscribe(MEMORY_RECOGNIZED, self._on_recognized)
+        self.subscribe(protocol.MEMORY_RECOGNIZED, lambda p: self.scene.recognized(Recognized.parse(p)))
         self._spawn("view:labels", self.ask_labels)
 
     def _on_state(self, payload: Payload) -> None:
         self.scene.state(DialogueState.parse(payload))
         self.ask_labels()
-
-    def _on_recognized(self, payload: Payload) -> None:
-        obj = protocol.loads_object(MEMORY_RECOGNIZED, payload)
-        threshold = obj.get("threshold")
-        if threshold is not None and not isinstance(threshold, int | float):
-            raise ProtocolError("malformed", f"{MEMORY_RECOGNIZED}: threshold must be a number")
-        self.scene.recognized(RecognizeReply.from_json(obj), None if threshold is None else float(threshold))
 
     def ask_labels(self) -> None:
         """What the memory knows now; nothing when no memory node answers (it may run elsewhere, later)."""

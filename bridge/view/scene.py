@@ -22,7 +22,6 @@ import threading
 import time
 from collections import deque
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -35,6 +34,7 @@ from bridge.protocol import (
     DialogueState,
     LabelsReply,
     ProtocolError,
+    Recognized,
     RecognizeReply,
     SeenObject,
     SpeechIn,
@@ -307,8 +307,9 @@ class SceneLogger:
 
     # --- memory --------------------------------------------------------------------------------
 
-    def recognized(self, answer: RecognizeReply, threshold: float | None) -> None:
+    def recognized(self, message: Recognized) -> None:
         """A recognition: the answer, the ranking, and the open-set score against the threshold."""
+        answer, threshold = message.answer, message.threshold
         with self._lock:
             self._at()
             self.stream.log(
@@ -330,13 +331,10 @@ class SceneLogger:
             self._at()
             rows = ["| label | GWR nodes | showings | views |", "|---|---|---|---|"]
             for info in reply.labels:
-                showings = _showings(info)
-                shown = "?" if showings is None else str(showings)
-                rows.append(f"| {info.label} | {info.nodes} | {shown} | {info.views} |")
+                rows.append(f"| {info.label} | {info.nodes} | {info.showings} | {info.views} |")
                 part = entity_part(info.label)
                 self.stream.log(f"memory/nodes/{part}", rr.Scalars(info.nodes))
-                if showings is not None:
-                    self.stream.log(f"memory/showings/{part}", rr.Scalars(showings))
+                self.stream.log(f"memory/showings/{part}", rr.Scalars(info.showings))
             self.stream.log("memory/labels", rr.TextDocument("\n".join(rows), media_type="text/markdown"))
 
     def _at(self) -> None:
@@ -388,9 +386,3 @@ def _answer_text(answer: RecognizeReply, threshold: float | None) -> str:
         f"| {i} | {c.label} | {c.score:.3f} | {c.distance:.3f} |" for i, c in enumerate(answer.ranking, 1)
     ]
     return "\n".join(lines)
-
-
-def _showings(info: Any) -> int | None:
-    """The number of showings a label was learned from, where the memory reports it."""
-    value = getattr(info, "showings", None)
-    return None if value is None else int(value)
