@@ -5,8 +5,9 @@ from __future__ import annotations
 import json
 import os
 import sys
-from collections.abc import Iterable, Iterator, Mapping
-from typing import Any, TypeVar
+import threading
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from typing import Any, TextIO, TypeVar
 
 from rich.console import Console
 from rich.progress import Progress
@@ -57,3 +58,73 @@ def _jsonable(obj: Any) -> Any:
     if hasattr(obj, "__fspath__"):
         return os.fspath(obj)
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+PROMPT = "you> "
+_CLEAR_LINE = "\r\033[K"
+
+
+class ChatScreen:
+    """The chat's terminal: robot lines, learning progress and the ``you>`` prompt, from any thread.
+
+    Robot lines arrive on their own (``I finished learning the mug.``) while the user is typing, so
+    every write first clears the prompt line, then redraws the prompt with what was typed so far:
+    the screen never shows ``you> robot> ...`` and always ends with a prompt while input is awaited.
+    Off a terminal (a pipe, a test) it writes plain lines and no prompt.
+    """
+
+    def __init__(self, stream: TextIO, tty: bool, typed: Callable[[], str] = lambda: "") -> None:
+        self.stream = stream
+        self.tty = tty
+        self.typed = typed  # what the user has typed on the prompt line (readline's buffer)
+        self.reading = False  # the prompt is on screen and input is awaited
+        self.goodbye = threading.Event()  # the robot said goodbye: the chat ends
+        self._bar = False  # a progress bar is drawn on the prompt line
+        self._lock = threading.Lock()
+
+    def prompt_shown(self) -> None:
+        """Called once the prompt is drawn (readline's pre-input hook)."""
+        with self._lock:
+            self.reading = True
+
+    def input_done(self) -> None:
+        with self._lock:
+            self.reading = False
+
+    def say(self, text: str) -> None:
+        """A robot line (the Voice protocol of the conversation node)."""
+        if text.startswith("Goodbye"):
+            self.goodbye.set()
+        self.note(f"robot> {text}")
+
+    def note(self, text: str) -> None:
+        """A line of the chat itself (commands, start-up), above the prompt."""
+        with self._lock:
+            self._write_above(text)
+
+    def progress(self, collected: int, total: int) -> None:
+        """The learning bar, drawn in place on the prompt line; the prompt comes back when done."""
+        if not self.tty:
+            return
+        width = 30
+        filled = width * collected // max(total, 1)
+        with self._lock:
+            self.stream.write(
+                f"{_CLEAR_LINE}  [{'#' * filled}{'.' * (width - filled)}] {collected}/{total} views"
+            )
+            self._bar = collected < total
+            if not self._bar:
+                self.stream.write("\n")
+                self._redraw()
+            self.stream.flush()
+
+    def _write_above(self, text: str) -> None:
+        if self.tty:
+            self.stream.write(_CLEAR_LINE)
+        self.stream.write(text + "\n")
+        self._redraw()
+        self.stream.flush()
+
+    def _redraw(self) -> None:
+        if self.tty and self.reading and not self._bar:
+            self.stream.write(PROMPT + self.typed())

@@ -2,21 +2,53 @@
 
 All nodes run in this process on one Zenoh session, plus the conversation node for the user's
 side; with ``--connect`` the robot's nodes may run elsewhere (``--nodes`` picks which run here).
+
+Typed, the robot waits longer for an answer than the paper's 20 s (people type slower than they
+speak: ``--answer-timeout``), the ``you>`` prompt is redrawn under every robot line, and lines that
+start with ``:`` are chat commands (``:show SPEC``, ``:scenes``, ``:help``, ``:quit``) that never reach
+the robot. "bye" ends the chat after the robot's goodbye; Ctrl-D and Ctrl-C leave within a second.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
+import os
 import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, NoReturn
+
+from bridge.commands.serve import (
+    add_network_arguments,
+    add_service_arguments,
+    check_service,
+    positive,
+    service_config,
+    settings_from,
+)
+from bridge.console import PROMPT, ChatScreen
 
 if TYPE_CHECKING:
     import zenoh
 
-    from bridge.recording import SessionRecorder
+    from bridge.node import Node
+    from bridge.nodes.io import Heard
+    from bridge.service import ServiceConfig
 
-from bridge.commands.serve import add_network_arguments, add_service_arguments, service_config, settings_from
+log = logging.getLogger(__name__)
+TYPED_ANSWER_TIMEOUT_S = 120.0  # typing an answer takes longer than saying it
+SCENE_TIMEOUT_S = 60.0  # the camera renders a synthetic showing when first shown
+LEAVE_WITHIN_S = 1.0  # Ctrl-C / Ctrl-D / :quit: the process is gone after this
+RECORDING_CLOSE_S = 30.0
+HELP = """chat commands (not sent to the robot):
+  :show SPEC   put something else in front of the camera, e.g. :show synthetic:banana
+  :scenes      list what :show accepts
+  :help        this list
+  :quit        leave (so do "bye", Ctrl-D and Ctrl-C)
+say "help" to hear what the robot itself can do"""
 
 
 def register(verbs: argparse._SubParsersAction) -> None:
@@ -26,60 +58,256 @@ def register(verbs: argparse._SubParsersAction) -> None:
         "--nodes", default="all", help="robot nodes to run here (default all; none with --connect)"
     )
     parser.add_argument("--record", type=Path, metavar="FILE.mcap", help="record the session")
+    parser.add_argument(
+        "--answer-timeout",
+        type=positive,
+        metavar="SECONDS",
+        help=f"how long the robot waits for an answer (default {TYPED_ANSWER_TIMEOUT_S:.0f} s typed, "
+        "the paper's 20 s spoken)",
+    )
     add_service_arguments(parser)
     add_network_arguments(parser)
     parser.set_defaults(func=_run)
 
 
-def _run(args: argparse.Namespace) -> int:
+def _run(args: argparse.Namespace) -> NoReturn:
     import zenoh
 
-    from bridge.nodes.io import ConsoleVoice, ConversationNode, TypedInput, UtteranceSource, Voice
-    from bridge.service import ALL, factories
+    from bridge.nodes.io import ConversationNode, UtteranceSource, Voice
 
-    names = list(ALL) if args.nodes == "all" else [n for n in args.nodes.split(",") if n and n != "none"]
+    started = time.perf_counter()
+    names = _names(args.nodes)
+    print(f"starting the robot ({', '.join(names) or 'nodes elsewhere'}):", file=sys.stderr)
+    print(f"  {'settings':<9}", end="", file=sys.stderr, flush=True)
+    check_service(args, names)
     config = service_config(args)
-    voice = ConsoleVoice(sys.stdout)
-    prompt = (lambda: print("you> ", end="", flush=True)) if sys.stdin.isatty() else None
+    config.dialogue = _dialogue_config(args)
+    print(f"checked in {time.perf_counter() - started:5.1f} s", file=sys.stderr)
+    tty = sys.stdin.isatty() and sys.stdout.isatty()
+    screen = ChatScreen(sys.stdout, tty, typed=_typed_so_far)
     source: UtteranceSource
-    robot_voice: Voice
+    voice: Voice = screen
     if args.speech:
-        from bridge.speech.microphone import MicrophoneUnavailable
-        from bridge.speech.session import spoken_conversation
+        source, voice = _spoken()
+    session = zenoh.open(settings_from(args).to_zenoh())
+    closers: list[Callable[[], None]] = [session.close]
+    if args.record is not None:
+        from bridge.recording import SessionRecorder
 
-        try:
-            source, robot_voice = spoken_conversation()
-        except MicrophoneUnavailable as exc:
-            print(f"cannot listen: {exc}; run chat without --speech to type instead", file=sys.stderr)
-            return 2
-    else:
-        source, robot_voice = TypedInput(sys.stdin, prompt), voice
-    print("starting the robot ... (type 'help' to hear what it can do; Ctrl-D to quit)", file=sys.stderr)
-    with zenoh.open(settings_from(args).to_zenoh()) as session:
-        nodes = [factory(session, args.robot) for factory in factories(names, config)]
-        recorder = _recorder(session, args)
-        for node in nodes:
-            node.start()
-        user = ConversationNode(
-            session, args.robot, source=source, voice=robot_voice, on_progress=voice.progress
+        closers.insert(0, SessionRecorder(session, args.robot, args.record).close)
+    saved = _terminal_settings(tty)
+    try:
+        nodes = _start(session, args.robot, names, config, closers)
+        if not args.speech:
+            source = TypedChat(screen, ChatCommands(screen, _camera_switch(session, args.robot)))
+        user = ConversationNode(session, args.robot, source=source, voice=voice, on_progress=screen.progress)
+        print(
+            f"ready after {time.perf_counter() - started:.1f} s ({len(nodes)} nodes here). "
+            "Type to talk; :help lists the chat commands, Ctrl-D quits.",
+            file=sys.stderr,
+            flush=True,
         )
         user.start()
+        user.finished.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        _leave(screen, saved)
+    # A recording is closed whole however long it takes: a cut MCAP file cannot be replayed.
+    _close_within(closers, LEAVE_WITHIN_S if args.record is None else RECORDING_CLOSE_S)
+
+
+def _names(nodes: str) -> list[str]:
+    from bridge.service import ALL
+
+    return list(ALL) if nodes == "all" else [n.strip() for n in nodes.split(",") if n.strip() and n != "none"]
+
+
+def _dialogue_config(args: argparse.Namespace) -> Any:
+    from dialogue.config import DialogueConfig
+
+    default = DialogueConfig().answer_timeout_s if args.speech else TYPED_ANSWER_TIMEOUT_S
+    return DialogueConfig(answer_timeout_s=args.answer_timeout or default)
+
+
+def _spoken() -> tuple[Any, Any]:
+    from bridge.console import CLIError
+    from bridge.speech.microphone import MicrophoneUnavailable
+    from bridge.speech.session import spoken_conversation
+
+    try:
+        return spoken_conversation()
+    except MicrophoneUnavailable as exc:
+        raise CLIError(f"cannot listen: {exc}; run chat without --speech to type instead", 2) from None
+
+
+def _start(
+    session: zenoh.Session,
+    robot: str,
+    names: list[str],
+    config: ServiceConfig,
+    closers: list[Callable[[], None]],
+) -> list[Node]:
+    """Start the nodes one by one, saying how long each took (the backbone and NLU take seconds)."""
+    from bridge.service import FACTORIES
+
+    nodes: list[Node] = []
+    for name in names:
+        began = time.perf_counter()
+        print(f"  {name:<9}", end="", file=sys.stderr, flush=True)
+        node = FACTORIES[name](config)(session, robot)
+        node.start()
+        nodes.append(node)
+        closers.insert(0, node.close)  # closed in reverse order of start, the session last
+        print(f"ready in {time.perf_counter() - began:5.1f} s", file=sys.stderr)
+        similarity = getattr(node, "similarity", None)
+        if similarity is not None:  # loaded now, not in the middle of the first "Is a cup a mug?"
+            began = time.perf_counter()
+            print(f"  {'words':<9}", end="", file=sys.stderr, flush=True)
+            similarity.similarity("mug", "cup")
+            print(f"ready in {time.perf_counter() - began:5.1f} s", file=sys.stderr)
+    return nodes
+
+
+def _camera_switch(session: zenoh.Session, robot: str) -> Callable[[str], str]:
+    """``:show SPEC``: the spec checked here, then the camera node asked to switch to it."""
+
+    def show(spec: str) -> str:
+        from bridge import protocol
+        from bridge.node import RemoteError, RequestTimeout, request
+        from vision.sources import SourceError, open_source
+
         try:
-            user.finished.wait()
-        except KeyboardInterrupt:
-            pass
+            open_source(spec).close()
+            request(session, protocol.key(robot, protocol.CAMERA_SCENE), {"scene": spec}, SCENE_TIMEOUT_S)
+        except RequestTimeout:
+            return f"cannot show {spec}: the camera did not answer"
+        except (SourceError, RemoteError) as error:
+            return f"cannot show {spec}: {error}"
+        return f"the camera now sees {spec}"
+
+    return show
+
+
+class ChatCommands:
+    """The ``:`` commands of the typed chat."""
+
+    def __init__(self, screen: ChatScreen, show: Callable[[str], str]) -> None:
+        self.screen = screen
+        self.show = show
+
+    def run(self, line: str) -> bool:
+        """Carry out one command line; False means leave the chat."""
+        command, _, argument = line.partition(" ")
+        argument = argument.strip()
+        if command == ":quit":
+            return False
+        if command == ":help":
+            self.screen.note(HELP)
+        elif command == ":scenes":
+            self.screen.note(_scenes())
+        elif command == ":show" and argument:
+            self.screen.note(f"showing {argument} ...")
+            self.screen.note(self.show(argument))
+        elif command == ":show":
+            self.screen.note("usage: :show SPEC (see :scenes)")
+        else:
+            self.screen.note(f"unknown command {command}; :help lists them")
+        return True
+
+
+def _scenes() -> str:
+    from vision.synthetic import load_catalog
+
+    categories = ", ".join(f"synthetic:{c}" for c in load_catalog().ids())
+    return (
+        f"{categories}\n(synthetic:CATEGORY/INSTANCE@SESSION for another instance or table;"
+        " synthetic:empty for the bare table; also pcd:PATH, images:DIR, replay:FILE.mcap)"
+    )
+
+
+class TypedChat:
+    """The user's typed lines (an UtteranceSource): commands are run here, the rest goes to the robot."""
+
+    def __init__(self, screen: ChatScreen, commands: ChatCommands) -> None:
+        self.screen = screen
+        self.commands = commands
+
+    def utterances(self) -> Iterator[Heard]:
+        from bridge.nodes.io import Heard
+
+        while not self.screen.goodbye.is_set():
+            line = self._read()
+            if line is None:
+                return
+            text = line.strip()
+            if text.startswith(":"):
+                if not self.commands.run(text):
+                    return
+            elif text:
+                yield Heard(text)
+
+    def _read(self) -> str | None:
+        """One line, None at the end of input (Ctrl-D)."""
+        if not self.screen.tty:
+            return sys.stdin.readline() or None
+        import readline
+
+        readline.set_pre_input_hook(self.screen.prompt_shown)
+        try:
+            return input(PROMPT)
+        except EOFError:
+            return None
         finally:
-            user.close()
-            for node in reversed(nodes):
-                node.close()
-            if recorder is not None:
-                recorder.close()
-    return 0
+            self.screen.input_done()
 
 
-def _recorder(session: zenoh.Session, args: argparse.Namespace) -> SessionRecorder | None:
-    if args.record is None:
+def _typed_so_far() -> str:
+    try:
+        import readline
+    except ImportError:  # no line editing on this platform: nothing typed to redraw
+        return ""
+    return readline.get_line_buffer()
+
+
+def _terminal_settings(tty: bool) -> list[Any] | None:
+    """The terminal's settings, to restore on the way out: readline changes them while it reads,
+    and leaving in the middle of a read would keep them."""
+    if not tty:
         return None
-    from bridge.recording import SessionRecorder
+    import termios
 
-    return SessionRecorder(session, args.robot, args.record)
+    return termios.tcgetattr(sys.stdin.fileno())
+
+
+def _leave(screen: ChatScreen, saved: list[Any] | None) -> None:
+    """Terminal restored; the farewell said unless the robot already said goodbye."""
+    if saved is not None:
+        import termios
+
+        termios.tcsetattr(sys.stdin.fileno(), termios.TCSADRAIN, saved)
+    screen.input_done()
+    if not screen.goodbye.is_set():
+        screen.note("robot> Goodbye!")
+
+
+def _close_within(closers: list[Callable[[], None]], seconds: float) -> NoReturn:
+    """Close nodes and session on a helper thread, then leave the process, after ``seconds`` at the
+    latest. The exit is immediate: the interpreter's own shutdown took 5-8 s more (threads of the
+    models' libraries), and every change to the memory is already committed to its file."""
+    done = threading.Event()
+
+    def close_all() -> None:
+        for close in closers:
+            try:
+                close()
+            except Exception as error:  # leaving: a node that fails to close must not keep us here
+                log.debug("closing: %s", error)
+        done.set()
+
+    threading.Thread(target=close_all, name="chat:close", daemon=True).start()
+    if not done.wait(seconds):
+        log.info("closing took over %.1f s; leaving anyway", seconds)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
