@@ -46,6 +46,8 @@ DEFAULT_FEATURES = "shipped"
 """What ``default`` means: chosen by measurement on the evaluation protocols (docs/FEATURES.md)."""
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
+LITE0_NAMES = ("lite0", "efficientnet-lite0")
+"""``--features`` names of the ImageNet EfficientNet-Lite0 colour + shipped resnet10 normals extractor."""
 ARCHITECTURES = ("resnet10", "resnet18", "resnet34", "resnet50")
 FloatArray = npt.NDArray[np.float32]
 
@@ -491,6 +493,11 @@ def make_extractor(spec: str = "default", **overrides: Any) -> FeatureExtractor:
 def _make(spec: str, overrides: dict[str, Any]) -> FeatureExtractor:
     if spec == "handmade":
         return HandmadeExtractor()
+    if spec in LITE0_NAMES:
+        from vision.efficientnet import TwoStreamConfig, TwoStreamExtractor
+
+        allowed = {k: v for k, v in overrides.items() if k in TwoStreamConfig.__dataclass_fields__}
+        return TwoStreamExtractor(TwoStreamConfig(**allowed))
     if spec == "shipped":
         return ResNetExtractor(ResNetConfig(**{"weights": "shipped", **overrides}))
     if spec == "random":
@@ -503,7 +510,7 @@ def _make(spec: str, overrides: dict[str, Any]) -> FeatureExtractor:
     if Path(spec).expanduser().is_file():
         return ResNetExtractor(ResNetConfig(**{"weights": spec, **overrides}))
     raise FeatureError(
-        f"unknown features {spec!r}: use default, shipped, random, imagenet, handmade or a path"
+        f"unknown features {spec!r}: use default, lite0, shipped, random, imagenet, handmade or a path"
     )
 
 

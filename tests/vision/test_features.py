@@ -267,3 +267,126 @@ def test_shipped_standardizer_is_attached_and_checked(
     np.testing.assert_allclose(again(views(4)).mean(axis=0), 0.0, atol=1e-3)
     with pytest.raises(FeatureError, match="standardises"):
         Standardizer.load(features.standardizer_path(plain), "someone-else@0")
+
+
+# ---------------------------------------------------------------- ImageNet EfficientNet-Lite0 colour stream
+
+PCL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "pcl"
+_LITE0_STRIDES = (1, 2, 2, 2, 1, 2, 1)
+_LITE0_REPEATS = (1, 2, 2, 3, 3, 4, 1)
+
+
+def _same_pad(x: torch.Tensor, kernel: int, stride: int) -> torch.Tensor:
+    """TensorFlow "same" padding, as the weights' reference implementation pads."""
+    pads = []
+    for size in (x.shape[-1], x.shape[-2]):
+        total = max((-(-size // stride) - 1) * stride + kernel - size, 0)
+        pads += [total // 2, total - total // 2]
+    return torch.nn.functional.pad(x, pads)
+
+
+def _reference_lite0(state: dict[str, torch.Tensor], x: torch.Tensor) -> torch.Tensor:
+    """EfficientNet-Lite0 logits written straight from the reference keys (no timm involved)."""
+    from torch.nn import functional as tnf
+
+    def bn(t: torch.Tensor, p: str) -> torch.Tensor:
+        mean, var = state[f"{p}.running_mean"], state[f"{p}.running_var"]
+        return tnf.batch_norm(t, mean, var, state[f"{p}.weight"], state[f"{p}.bias"], eps=1e-3)
+
+    def conv(t: torch.Tensor, key: str, stride: int = 1, groups: int = 1) -> torch.Tensor:
+        w = state[key]
+        return tnf.conv2d(_same_pad(t, w.shape[-1], stride), w, stride=stride, groups=groups)
+
+    x = tnf.relu6(bn(conv(x, "_conv_stem.weight", 2), "_bn0"))
+    strides = [
+        s if j == 0 else 1 for s, n in zip(_LITE0_STRIDES, _LITE0_REPEATS, strict=True) for j in range(n)
+    ]
+    for i, stride in enumerate(strides):
+        p, inp = f"_blocks.{i}", x
+        if f"{p}._expand_conv.weight" in state:
+            x = tnf.relu6(bn(conv(x, f"{p}._expand_conv.weight"), f"{p}._bn0"))
+        x = tnf.relu6(bn(conv(x, f"{p}._depthwise_conv.weight", stride, groups=x.shape[1]), f"{p}._bn1"))
+        x = bn(conv(x, f"{p}._project_conv.weight"), f"{p}._bn2")
+        if stride == 1 and x.shape == inp.shape:
+            x = x + inp
+    x = tnf.relu6(bn(conv(x, "_conv_head.weight"), "_bn1")).mean(dim=(2, 3))
+    return tnf.linear(x, state["_fc.weight"], state["_fc.bias"])
+
+
+def _lite0_or_skip() -> Path:
+    from vision.efficientnet import lite0_weights_path
+
+    try:
+        return lite0_weights_path()
+    except WeightsUnavailableError as exc:
+        pytest.skip(f"EfficientNet-Lite0 weights not installed: {exc}")
+
+
+def test_lite0_key_mapping_gives_the_reference_logits() -> None:
+    from vision.efficientnet import build_lite0, load_lite0, map_lite_keys
+
+    reference = torch.load(_lite0_or_skip(), map_location="cpu", weights_only=True)
+    mapped = map_lite_keys(reference, build_lite0(1000))
+    assert len(mapped) == len(reference)  # one-to-one
+    model, _ = load_lite0()
+    x = torch.randn(2, 3, 224, 224, generator=torch.Generator().manual_seed(0))
+    with torch.inference_mode():
+        np.testing.assert_allclose(
+            model(x).numpy(), _reference_lite0(reference, x).numpy(), atol=2e-3, rtol=1e-3
+        )
+    broken = {("_blocks.99.x.weight" if k == "_conv_stem.weight" else k): v for k, v in reference.items()}
+    with pytest.raises(FeatureError, match="no counterpart"):
+        map_lite_keys(broken, build_lite0(1000))
+    with pytest.raises(FeatureError, match="missing"):
+        map_lite_keys({k: v for k, v in reference.items() if k != "_fc.bias"}, build_lite0(1000))
+
+
+def test_lite0_calls_the_real_mug_a_coffee_mug() -> None:
+    """The ImageNet class of the mug in the real PCL capture, inputs normalised with mean/std 0.5."""
+    from PIL import Image
+    from torchvision.models import ResNet50_Weights
+
+    from vision.efficientnet import load_lite0
+    from vision.preprocess import crop, square_box
+    from vision.sources.pcd import read_pcd
+
+    path = PCL / "table_scene_mug_stereo_textured.pcd"
+    if not path.exists():
+        pytest.skip(f"real PCD capture not found: {path} (../shared/data/pcl relative to the repo)")
+    _lite0_or_skip()
+    frame = read_pcd(path)
+    # the mug, handle included, as a person reads its box off the image (not the segmenter's, which
+    # other work changes); the square crop around it with a 5 % margin
+    box = np.zeros(frame.color.shape[:2], bool)
+    box[233:386, 330:496] = True
+    square = crop(frame.color, square_box(box, 0.05), (124, 116, 104))
+    image = np.asarray(Image.fromarray(square).resize((224, 224), Image.Resampling.BILINEAR)).copy()
+    x = (torch.from_numpy(image).permute(2, 0, 1)[None].float() / 255.0 - 0.5) / 0.5
+    model, _ = load_lite0()
+    with torch.inference_mode():
+        top = int(model(x).argmax())
+    assert ResNet50_Weights.IMAGENET1K_V1.meta["categories"][top] == "coffee mug"
+
+
+def test_two_stream_extractor_streams_weights_and_identity() -> None:
+    from vision.efficientnet import LITE0_WIDTH, TwoStreamConfig, TwoStreamExtractor, weigh_streams
+
+    _lite0_or_skip()
+    ex = make_extractor("lite0", device="cpu", batch_size=2)
+    assert isinstance(ex, TwoStreamExtractor) and ex.dim == LITE0_WIDTH + 512
+    v = views(3, size=224)
+    raw = ex.extract_raw(v)
+    assert raw.shape == (3, ex.dim) and np.isfinite(raw).all()
+    # changing the normals crop leaves the colour stream alone
+    other = ex.extract_raw([FeatureInput(x.color, 255 - x.normals) for x in v])
+    np.testing.assert_allclose(other[:, :LITE0_WIDTH], raw[:, :LITE0_WIDTH], rtol=1e-4, atol=1e-4)
+    out = ex(v)
+    np.testing.assert_allclose(np.linalg.norm(out[:, :LITE0_WIDTH], axis=1), 0.5, rtol=1e-5)
+    np.testing.assert_allclose(np.linalg.norm(out[:, LITE0_WIDTH:], axis=1), 0.5, rtol=1e-5)
+    colour_only = weigh_streams(raw, LITE0_WIDTH, 1.0)
+    assert not colour_only[:, LITE0_WIDTH:].any()
+    # the stream weight is part of the identity a memory records, the cache key is not
+    heavier = TwoStreamExtractor(TwoStreamConfig(color_weight=0.8, device="cpu"))
+    assert heavier.identity != ex.identity and heavier.name == ex.name
+    with pytest.raises(FeatureError, match="color_weight"):
+        TwoStreamConfig(color_weight=1.5)
