@@ -25,6 +25,7 @@ from bridge.protocol import Message, ProtocolError
 log = logging.getLogger(__name__)
 
 FIFO_CAPACITY = 256
+LIVELINESS_QUERY_S = 1.0  # how long a vanished token's presence is checked before it counts as down
 Payload = bytes
 Reply = Message | dict[str, Any]
 R = TypeVar("R", bound=Message)
@@ -116,17 +117,38 @@ class Node:
 
         self._spawn(f"{self.component}:{relative}", drain)
 
-    def serve(self, relative: str, handler: Callable[[Payload], Reply]) -> None:
-        """Answer queries on ``relative`` with ``handler(payload) -> reply message``."""
+    def serve(self, relative: str, handler: Callable[[Payload], Reply], *, concurrent: int = 1) -> None:
+        """Answer queries on ``relative`` with ``handler(payload) -> reply message``.
+
+        ``concurrent`` > 1 answers each query on its own thread, at most that many at once (a query
+        beyond is answered ``busy``): for a handler that waits (a collection), so that one request
+        cannot hold the key while a newer one waits behind it."""
         queryable = self.session.declare_queryable(
             self.key(relative), zenoh.handlers.FifoChannel(FIFO_CAPACITY)
         )
         self._declared.append(queryable)
+        slots = threading.BoundedSemaphore(concurrent)
+
+        def answer(query: zenoh.Query) -> None:
+            with query:  # leaving the block finalises the query, so the caller stops waiting
+                self._answer(relative, query, handler)
+
+        def answer_then_free(query: zenoh.Query) -> None:
+            try:
+                answer(query)
+            finally:
+                slots.release()
 
         def drain() -> None:
             for query in queryable.handler:
-                with query:  # leaving the block finalises the query, so the caller stops waiting
-                    self._answer(relative, query, handler)
+                if concurrent == 1:
+                    answer(query)
+                elif slots.acquire(blocking=False):
+                    threading.Thread(target=answer_then_free, args=(query,), daemon=True).start()
+                else:
+                    with query:
+                        busy = ProtocolError("busy", f"{relative}: {concurrent} requests already running")
+                        query.reply_err(busy.encode_reply())
 
         self._spawn(f"{self.component}:{relative}", drain)
 
@@ -138,10 +160,10 @@ class Node:
             reply = handler(payload)
         except ProtocolError as exc:
             log.warning("%s: rejected a request on %s: %s", self.component, relative, exc)
-            query.reply_err(protocol.dumps(exc.to_reply()))
+            query.reply_err(exc.encode_reply())
         except Exception as exc:
             log.exception("%s: request on %s failed", self.component, relative)
-            query.reply_err(protocol.dumps(ProtocolError("internal", str(exc)).to_reply()))
+            query.reply_err(ProtocolError("internal", str(exc)).encode_reply())
         else:
             body = reply.encode() if isinstance(reply, Message) else protocol.dumps(reply)
             query.reply(self.key(relative), body)
@@ -202,18 +224,53 @@ def _first_reply(session: zenoh.Session, key: str, payload: bytes, timeout: floa
     raise RequestTimeout(f"no reply from {key} within {timeout:.1f} s")
 
 
-def watch_alive(session: zenoh.Session, robot: str, on_change: Callable[[str, bool], None]) -> Any:
-    """Call ``on_change(component, alive)`` for every node appearing or vanishing (history included).
+class AliveWatch:
+    """Calls ``on_change(component, alive)`` for every node appearing or vanishing (history included).
 
-    Returns the liveliness subscriber; undeclare it to stop watching.
-    """
-    prefix = protocol.alive_key(robot, "")
+    The rule follows the real token's presence, not the events: a token that disappears while another
+    with the same key remains (a client declared and undeclared a copy) is no outage, so a vanishing
+    token is confirmed by a liveliness query before it is reported. Events are handled on a thread of
+    the watch's own, never on Zenoh's callback threads (which must not query)."""
 
-    def changed(sample: zenoh.Sample) -> None:
-        component = str(sample.key_expr)[len(prefix) :]
-        on_change(component, sample.kind == zenoh.SampleKind.PUT)
+    def __init__(self, session: zenoh.Session, robot: str, on_change: Callable[[str, bool], None]) -> None:
+        self.session = session
+        self.on_change = on_change
+        self._prefix = protocol.alive_key(robot, "")
+        self._subscriber = session.liveliness().declare_subscriber(
+            protocol.alive_key(robot, "*"), zenoh.handlers.FifoChannel(FIFO_CAPACITY), history=True
+        )
+        self._thread = threading.Thread(target=self._run, name="alive-watch", daemon=True)
+        self._thread.start()
 
-    return session.liveliness().declare_subscriber(protocol.alive_key(robot, "*"), changed, history=True)
+    def _run(self) -> None:
+        for sample in self._subscriber.handler:
+            component = str(sample.key_expr)[len(self._prefix) :]
+            up = sample.kind == zenoh.SampleKind.PUT
+            if not up and self.present(str(sample.key_expr)):
+                log.warning("a copy of the %s token vanished while the token remains: no outage", component)
+                continue
+            try:
+                self.on_change(component, up)
+            except Exception:
+                log.exception("liveliness handler for %s failed", component)
+
+    def present(self, key: str) -> bool:
+        """Whether a token on ``key`` is still declared somewhere on the network."""
+        try:
+            replies = self.session.liveliness().get(key, timeout=LIVELINESS_QUERY_S)
+            return any(reply.ok is not None for reply in replies)
+        except zenoh.ZError:  # the session is closing
+            return False
+
+    def undeclare(self) -> None:
+        self._subscriber.undeclare()  # ends the handler's iteration, so the thread ends
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout=2.0)
+
+
+def watch_alive(session: zenoh.Session, robot: str, on_change: Callable[[str, bool], None]) -> AliveWatch:
+    """Watch the liveliness of ``robot``'s nodes (see AliveWatch); undeclare the result to stop."""
+    return AliveWatch(session, robot, on_change)
 
 
 def wait_alive(session: zenoh.Session, robot: str, component: str, timeout: float) -> bool:

@@ -154,8 +154,8 @@ class Learner:
             raise ValueError("features must be finite (no NaN or inf)")
         if self.config.normalization == "l2":
             norms = np.linalg.norm(data, axis=1, keepdims=True)
-            if np.any(norms == 0.0):
-                raise ValueError("a zero feature vector cannot be L2-normalised")
+            if np.any(norms == 0.0) or not np.all(np.isfinite(norms)):  # 3e38 overflows to inf
+                raise ValueError("a zero or overflowing feature vector cannot be L2-normalised")
             data /= norms
         return data
 

@@ -28,6 +28,7 @@ from vision.pipeline import FrameResult, ObjectReport, PipelineConfig, VisionPip
 from vision.preprocess import View
 
 log = logging.getLogger(__name__)
+COLLECT_WORKERS = 4
 
 
 @dataclass(frozen=True)
@@ -72,6 +73,7 @@ class VisionNode(Node):
         self._collection: Collection | None = None
         self._lock = threading.Lock()
         self.frames_processed = 0
+        self._seen_tracks: frozenset[int] = frozenset()  # the track ids of the newest processed frame
 
     @property
     def backbone(self) -> str:
@@ -82,7 +84,9 @@ class VisionNode(Node):
         self._progress = self.publisher(protocol.VISION_PROGRESS)
         self.subscribe(protocol.CAMERA_RGBD, self._on_frame, latest_only=True)
         self.subscribe(protocol.VISION_CANCEL, self._on_cancel)
-        self.serve(protocol.VISION_COLLECT, self._on_collect)
+        # Each request on its own thread: a newer one supersedes a running one instead of queueing
+        # behind it (one request of 120 s must not keep "what is this?" waiting).
+        self.serve(protocol.VISION_COLLECT, self._on_collect, concurrent=COLLECT_WORKERS)
 
     # --- frames ---------------------------------------------------------------------------------
 
@@ -90,6 +94,7 @@ class VisionNode(Node):
         frame = protocol.parse_frame(payload)
         result = self.pipeline.process(frame)
         self.frames_processed += 1
+        self._seen_tracks = frozenset(o.track_id for o in result.objects if o.track_id is not None)
         try:
             self._objects.put(protocol.VisionObjects.from_result(result, frame.frame_id).encode())
         except zenoh.ZError:  # the node is closing while this frame was processed
@@ -145,6 +150,9 @@ class VisionNode(Node):
             preview=request.preview,
             wait_for_object=request.wait_for_object,
         )
+        if collection.track_id is not None and collection.track_id not in self._seen_tracks:
+            # a track vision does not follow now never comes back under its id: say so at once
+            return self._reply(collection, "no_object")
         with self._lock:
             if self._collection is not None and not self._collection.done.is_set():
                 self._finish(self._collection, "failed")  # a newer request supersedes it

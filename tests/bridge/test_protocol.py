@@ -156,3 +156,13 @@ def test_a_reply_is_checked_against_its_own_limit() -> None:
     big = protocol.dumps({"labels": [], "pad": "x" * (8 * protocol.KIB)})
     assert protocol.LabelsReply.parse(big).labels == ()
     assert _refused(protocol.LabelsRequest, big).code == "too_large"
+
+
+def test_the_learner_also_refuses_features_whose_norm_overflows() -> None:
+    """F8 behind the boundary: gwr's L2 normalisation must not turn 3e38 views into zero weights."""
+    from gwr.learner import Learner
+
+    learner = Learner()
+    with pytest.raises(ValueError, match="overflowing"):
+        learner.learn("poison", np.full((3, 16), 3e38, np.float32))
+    assert not len(learner)
