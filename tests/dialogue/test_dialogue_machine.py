@@ -709,3 +709,158 @@ def test_an_unexpected_port_exception_is_answered() -> None:
     rig.user("request_learn", "mug")
     assert rig.user("confirm") == ["Sorry, something went wrong. Let's start again."]
     assert rig.state == "idle"
+
+
+# --- a name that looks wrong (issue 12) ------------------------------------------------------------------
+
+
+MUG_SURELY = Recognition("mug", 0.9)
+
+
+def doubting_rig(answer: Recognition = MUG_SURELY) -> Rig:
+    rig = Rig()
+    rig.teach("mug")
+    rig.memory.answer = answer
+    rig.user("request_learn", "banana")
+    assert rig.user("confirm") == ["Ok, could you show me the banana?"]
+    return rig
+
+
+def test_a_name_that_looks_wrong_is_asked_about_and_learned_on_yes() -> None:
+    rig = doubting_rig()
+    assert rig.views() == ["I thought this was the mug. Is it really a banana?"]
+    assert rig.state == "doubting_name" and "banana" not in rig.memory.known
+    assert rig.user("confirm") == ["I finished learning the banana."]
+    assert rig.memory.known["banana"] == [f"views#{rig.request.request_id}"]
+
+
+def test_a_name_that_looks_wrong_is_not_learned_on_no_or_silence() -> None:
+    rig = doubting_rig()
+    rig.views()
+    assert rig.user("reject") == ["Ok, I won't learn it as a banana."]
+    assert sorted(rig.memory.known) == ["mug"] and rig.state == "idle"
+    rig.user("request_learn", "banana")
+    rig.user("confirm")
+    rig.views()
+    assert rig.advance(21) == ["I didn't get an answer, so I didn't learn the banana."]
+    assert sorted(rig.memory.known) == ["mug"]
+
+
+def test_a_yes_naming_another_object_is_a_no() -> None:
+    rig = doubting_rig()
+    rig.views()
+    assert rig.user("confirm", "mug") == ["Ok, I won't learn it as a banana."]
+
+
+def test_help_repeats_the_doubt() -> None:
+    rig = doubting_rig()
+    rig.views()
+    assert rig.user("help")[1] == "I thought this was the mug. Is it really a banana?"
+
+
+@pytest.mark.parametrize(
+    "answer",
+    [Recognition("mug", 0.4), Recognition(None, 0.0), Recognition("banana", 0.9)],
+    ids=["unsure", "unknown", "same name"],
+)
+def test_no_doubt_when_unsure_unknown_or_the_same(answer: Recognition) -> None:
+    rig = doubting_rig(answer)
+    assert rig.views() == ["I finished learning the banana."]
+
+
+def test_no_doubt_about_a_label_the_user_already_corrected() -> None:
+    # "It's a shampoo." "No, it's laundry detergent.": the shampoo look-alike is what the user corrected.
+    rig = Rig()
+    rig.teach("shampoo")
+    rig.memory.answer = Recognition("shampoo", 0.9)
+    rig.user("recognize")
+    rig.views()
+    rig.user("reject", "laundry detergent")
+    rig.user("confirm")
+    assert rig.views() == ["I finished learning the laundry detergent."]
+
+
+def test_no_doubt_after_the_user_said_it_is_something_new() -> None:
+    rig = Rig()
+    rig.teach("mug")
+    rig.memory.answer = Recognition("mug", 0.9)
+    rig.user("request_learn", "cup")
+    assert rig.user("confirm") == ["Is a cup the same as the mug?"]
+    rig.user("reject")
+    assert rig.views() == ["I finished learning the cup."]
+
+
+def test_nothing_known_is_not_recognised_while_learning() -> None:
+    rig = learning_rig()
+    rig.views()
+    assert rig.memory.recognised_with == []
+
+
+# --- thanks, forgetting everything, answer time-outs (issue 16) ----------------------------------------
+
+
+def test_thanks_is_answered_and_a_question_asked_again() -> None:
+    rig = Rig()
+    assert rig.user("thanks") == ["You're welcome!"]
+    rig.user("request_learn", "bowl")
+    assert rig.user("thanks") == ["You're welcome!", "Did you say bowl?"]
+    assert rig.state == "confirming_label"
+
+
+def test_forget_everything_asks_and_forgets_on_yes() -> None:
+    rig = Rig()
+    assert rig.user("forget_all") == ["I don't know any objects yet."]
+    rig.teach("apple", "banana")
+    assert rig.user("forget_all") == ["Do you want me to forget everything I know?"]
+    assert rig.state == "confirming_forget_all" and len(rig.memory.known) == 2
+    assert rig.user("confirm") == ["Ok, I forgot everything."]
+    assert rig.memory.known == {}
+
+
+def test_forget_everything_declined_or_unanswered() -> None:
+    rig = Rig()
+    rig.teach("apple")
+    rig.user("forget_all")
+    assert rig.user("reject") == ["Ok, I will keep everything I know."]
+    rig.user("forget_all")
+    assert rig.advance(21) == ["I didn't get an answer, so I kept everything I know."]
+    assert list(rig.memory.known) == ["apple"]
+
+
+def test_forget_everything_with_a_failing_memory_keeps_the_dialogue() -> None:
+    rig = Rig()
+    rig.teach("apple")
+    rig.user("forget_all")
+    rig.memory.fail = True
+    assert rig.user("confirm") == ["Sorry, I can't do that right now: my memory is not working."]
+    assert rig.state == "idle" and rig.states.changes[-1].trigger == "abort"
+
+
+def test_a_correction_carrying_a_name_is_taken() -> None:
+    rig = Rig()
+    rig.user("request_learn", "maple")
+    assert rig.user("reject", "apple") == ["Did you say apple?"]
+    assert rig.user("confirm") == ["Ok, could you show me the apple?"]
+
+
+def test_typed_input_waits_the_typed_answer_time_out() -> None:
+    rig = Rig(config=DialogueConfig(typed_answer_timeout_s=120))
+    rig.user("request_learn", "bowl")
+    assert rig.advance(60) == []
+    assert rig.advance(61) == ["I didn't get an answer, so let's leave it for now."]
+
+
+def test_spoken_input_keeps_the_spoken_answer_time_out() -> None:
+    rig = Rig(config=DialogueConfig(typed_answer_timeout_s=120))
+    understood = Understood(Intent.REQUEST_LEARN, 1.0, "bowl")
+    rig.manager.on_user_utterance("this is a bowl", "asr", 0.9, understood)
+    assert rig.advance(21) == ["I didn't get an answer, so let's leave it for now."]
+
+
+def test_the_typed_answer_time_out_is_a_checked_setting() -> None:
+    assert DialogueConfig().replace({"typed_answer_timeout_s": 90}).typed_answer_timeout_s == 90.0
+    assert DialogueConfig().replace({"typed_answer_timeout_s": None}).typed_answer_timeout_s is None
+    with pytest.raises(ValueError, match="typed_answer_timeout_s"):
+        DialogueConfig().replace({"typed_answer_timeout_s": "long"})
+    with pytest.raises(ValueError, match="positive"):
+        DialogueConfig(typed_answer_timeout_s=0)

@@ -1,7 +1,7 @@
 """No input sequence crashes the manager: random intents, entities, time-outs, vision results and failures.
 
 After every event the manager must have answered (or be waiting for views it asked for) and be in a
-consistent state; knowledge may only disappear through a confirmed forget.
+consistent state; knowledge may only disappear through a confirmed forget (of one object, or of everything).
 """
 
 from __future__ import annotations
@@ -166,5 +166,8 @@ def test_random_events_never_break_the_manager(sequence: list[object], taught: s
         lost = known_before - set(rig.memory.known)
         if lost and not fail_before:
             assert isinstance(event, Utterance) and Intent.parse(event.intent) == Intent.CONFIRM
-            assert state_before == "confirming_forget" and len(lost) == 1
+            assert (state_before, len(lost)) in {
+                ("confirming_forget", 1),
+                ("confirming_forget_all", len(known_before)),
+            }
         check_consistent(rig)
