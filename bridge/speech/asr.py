@@ -41,7 +41,7 @@ import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, NamedTuple
+from typing import Literal, NamedTuple, Protocol
 
 import pocketsphinx
 
@@ -51,7 +51,7 @@ from bridge.speech.vad import VadConfig, utterances
 
 log = logging.getLogger(__name__)
 
-Search = Literal["grammar", "nbest", "lm", "none"]
+Search = Literal["grammar", "nbest", "lm", "whisper", "none"]
 _MODEL = Path(pocketsphinx.get_model_path()) / "en-us"
 _MIN_COMPOUND_PART = 3
 _MIN_UTTERANCE_S = 0.1
@@ -123,6 +123,11 @@ class Transcript:
     margin: float | None = None
     duration_s: float = 0.0
     evidence: Evidence | None = None
+
+    @property
+    def engine(self) -> str:
+        """Which recogniser produced the text: "whisper", or "pocketsphinx" for its three searches."""
+        return "whisper" if self.search == "whisper" else "pocketsphinx"
 
     @classmethod
     def nothing(cls, duration_s: float = 0.0) -> Transcript:
@@ -266,8 +271,14 @@ def _unexplained_frames(
     return len(speech & filled)
 
 
+class Recognizer(Protocol):
+    """Anything that transcribes one utterance: the grammar recogniser or the open-vocabulary one."""
+
+    def transcribe(self, pcm: bytes | bytearray | memoryview) -> Transcript: ...
+
+
 def transcripts(
-    recognizer: SpeechRecognizer, source: AudioSource, vad: VadConfig | None = None
+    recognizer: Recognizer, source: AudioSource, vad: VadConfig | None = None
 ) -> Iterator[Transcript]:
     """The live path: cut ``source`` (microphone or WAV) into utterances, transcribe each one."""
     for utterance in utterances(source, vad):
@@ -282,7 +293,7 @@ def transcribe_wav(path: Path | str, grammar: Grammar, vad: VadConfig | None = N
 
 
 def transcribe_source_first(
-    recognizer: SpeechRecognizer, path: Path | str, vad: VadConfig | None = None
+    recognizer: Recognizer, path: Path | str, vad: VadConfig | None = None
 ) -> Transcript:
     """Like transcribe_wav with an existing recogniser (building one loads the models: about 1 s)."""
     with WavSource(path) as source:

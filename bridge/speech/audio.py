@@ -43,7 +43,7 @@ class WavSource:
         try:
             self._wav = wave.open(str(path), "rb")  # noqa: SIM115 (closed by close())
         except (OSError, EOFError, wave.Error) as exc:
-            raise AudioFormatError(f"{path}: not a readable WAV file ({exc})") from None
+            raise AudioFormatError(f"{path}: not a readable WAV file ({exc or type(exc).__name__})") from None
         rate, channels, width = self._wav.getframerate(), self._wav.getnchannels(), self._wav.getsampwidth()
         if (rate, channels, width) != (SAMPLE_RATE, 1, SAMPLE_WIDTH):
             self._wav.close()

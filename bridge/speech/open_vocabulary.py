@@ -1,0 +1,124 @@
+"""The grammar for commands, Whisper for names: one recogniser that hears names nobody listed.
+
+pocketsphinx with the NLU grammar is fast and exact on the sentences people say to the robot, but it
+forces any object name onto one of the labels it lists ("this is a spirit level" comes out as some
+known label, often with a high confidence). So:
+
+* a complete grammar sentence with **no object name** ("what is this", "yes", "forget everything"),
+  heard with confidence >= ``accept``, is taken as it is: commands stay fast and exact;
+* everything else — a sentence naming an object, the n-best rescue, the LM fallback, a low confidence —
+  is transcribed again by Whisper, biased towards the known labels (``hotwords``). When Whisper and
+  the grammar heard the same sentence with a similar name ("this is a tea kettle" / "this is a tea
+  cattle"), the grammar's known spelling wins; otherwise Whisper's words do.
+
+The confidence of the result is the grammar's calibrated one or Whisper's (bridge.speech.whisper), on
+the same scale, so the dialogue's one "please repeat" threshold covers both engines.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+from dataclasses import replace
+from pathlib import Path
+
+from bridge.speech.asr import AsrConfig, Recognizer, SpeechRecognizer, Transcript, transcripts
+from bridge.speech.audio import WavSource
+from bridge.speech.grammar import Grammar
+from bridge.speech.whisper import WhisperConfig, WhisperRecognizer, WhisperResult
+
+ACCEPT = 0.5  # the dialogue's asr_min_confidence: a command below it is worth a second opinion
+_SAME_NAME = 0.75  # letter similarity above which Whisper's name is the grammar's known label
+
+
+class OpenVocabularyRecognizer:
+    """``transcribe(pcm) -> Transcript`` over pocketsphinx's grammar and Whisper (see the module doc)."""
+
+    def __init__(
+        self,
+        grammar: Grammar,
+        asr: AsrConfig | None = None,
+        whisper: WhisperConfig | None = None,
+        accept: float = ACCEPT,
+    ) -> None:
+        self.grammar_recognizer = SpeechRecognizer(grammar, asr)
+        self.whisper = WhisperRecognizer(whisper)
+        self.labels: tuple[str, ...] = grammar.labels
+        self.accept = accept
+
+    @property
+    def grammar(self) -> Grammar:
+        return self.grammar_recognizer.grammar
+
+    def learn_labels(self, labels: Iterable[str]) -> None:
+        """Labels learned at run time: Whisper favours them at once (the grammar needs a rebuild)."""
+        self.labels = tuple(dict.fromkeys([*self.labels, *labels]))
+
+    def transcribe(self, pcm: bytes | bytearray | memoryview) -> Transcript:
+        audio = bytes(pcm)
+        heard = self.grammar_recognizer.transcribe(audio)
+        if heard.search == "none" and heard.duration_s < 0.1:
+            return heard
+        if self._is_command(heard):
+            return heard
+        second = self.whisper.transcribe(audio, self.labels)
+        if not second.text:
+            return heard
+        return _reconciled(heard, second, self.grammar.labels)
+
+    def _is_command(self, heard: Transcript) -> bool:
+        return (
+            heard.search == "grammar"
+            and heard.confidence >= self.accept
+            and _label_span(heard.text, self.grammar.labels) is None
+        )
+
+
+def _reconciled(heard: Transcript, second: WhisperResult, labels: tuple[str, ...]) -> Transcript:
+    """The grammar's sentence when Whisper heard the same words and a similar name, else Whisper's."""
+    whisper = Transcript(second.text, second.confidence, "whisper", None, heard.duration_s, None)
+    span = _label_span(heard.text, labels) if heard.search == "grammar" else None
+    if span is None:
+        return whisper
+    words, (start, end) = heard.text.split(), span
+    before, name, after = words[:start], " ".join(words[start:end]), words[end:]
+    other = second.text.split()
+    if other[: len(before)] != before or (after and other[len(other) - len(after) :] != after):
+        return whisper
+    their_name = " ".join(other[len(before) : len(other) - len(after)])
+    if _similarity(name, their_name) < _SAME_NAME:
+        return whisper
+    return replace(heard, confidence=max(heard.confidence, second.confidence))
+
+
+def _label_span(text: str, labels: Iterable[str]) -> tuple[int, int] | None:
+    """Word positions of the longest known label in ``text``, or None."""
+    words = text.split()
+    best: tuple[int, int] | None = None
+    for label in labels:
+        size = len(label.split())
+        for i in range(len(words) - size + 1):
+            if words[i : i + size] == label.split() and (best is None or size > best[1] - best[0]):
+                best = (i, i + size)
+    return best
+
+
+def _similarity(a: str, b: str) -> float:
+    """Letter similarity, blind to spaces and apostrophes ("teapot" = "tea pot")."""
+    return difflib.SequenceMatcher(None, _letters(a), _letters(b)).ratio()
+
+
+def _letters(text: str) -> str:
+    return "".join(c for c in text if c.isalpha())
+
+
+def transcribe_file(recognizer: Recognizer, path: Path | str) -> Transcript:
+    """Every utterance of a recorded 16 kHz mono WAV through the live path (VAD, then ``recognizer``),
+    joined into one transcript whose confidence is its least sure part's."""
+    with WavSource(path) as source:
+        parts = list(transcripts(recognizer, source))
+    if not parts:
+        return Transcript.nothing()
+    text = " ".join(p.text for p in parts)
+    engine = next((p.search for p in parts if p.search == "whisper"), parts[-1].search)
+    return Transcript(text, min(p.confidence for p in parts), engine, None, sum(p.duration_s for p in parts))
