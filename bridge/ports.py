@@ -36,7 +36,6 @@ from dialogue.ports import (
 )
 
 log = logging.getLogger(__name__)
-SETTLED_FRAMES = 5  # a track this young may still be the hand (vision's TrackerConfig.confirm_frames)
 
 
 @dataclass(frozen=True)
@@ -132,18 +131,17 @@ class ZenohPerception(Client):
         self.previews = False  # ask vision for a strip of the crops with each collection
         self._scene = Scene()
         self._stamp = 0.0  # of the newest vision/objects message
-        self._ages: dict[int, int] = {}  # frames each visible track has been seen
         self._lock = threading.Condition()
         self.on_progress: Callable[[ViewsProgress], None] = lambda _: None
         self.on_collected: Callable[[CollectResult], None] = lambda _: None
         self.on_scene: Callable[[Scene], None] = lambda _: None
 
     def update_scene(self, message: protocol.VisionObjects) -> None:
-        """Called for every ``vision/objects`` message; see ``_on_table`` for what counts as an object."""
-        objects = self._on_table(message.objects)
-        # Vision's ``focus`` is the moved object *or else the largest*, so it is not used: among several
-        # objects the focus is the only one vision flags ``moving`` (Scene.focus), otherwise none.
-        scene = Scene(tuple(SceneObject(str(o.track_id), o.moving) for o in objects))
+        """Called for every ``vision/objects`` message: the scene is vision's decision, read, not
+        re-decided. Its focus is the one object marked moving (so ``Scene.focus`` is vision's focus),
+        none when vision finds the scene ambiguous; a message without a decision shows nothing."""
+        decision = message.scene or protocol.SceneDecision()
+        scene = Scene(tuple(SceneObject(str(i), i == decision.focus) for i in decision.candidates))
         with self._lock:
             changed = scene != self._scene
             self._scene = scene
@@ -151,18 +149,6 @@ class ZenohPerception(Client):
             self._lock.notify_all()
         if changed:
             self.on_scene(scene)
-
-    def _on_table(self, reported: Sequence[protocol.SeenObject]) -> list[protocol.SeenObject]:
-        """The objects the user can mean. Vision also reports untracked candidates (a hand alone, a
-        speck), lost tracks while it waits to drop them, and young tracks that may still be the hand
-        (the tracker drops those within SETTLED_FRAMES): a young track counts only when nothing
-        settled is in view (an object just brought in)."""
-        visible = [o for o in reported if o.in_view and o.track_id is not None]
-        self._ages = {
-            o.track_id: self._ages.get(o.track_id, 0) + 1 for o in visible if o.track_id is not None
-        }
-        settled = [o for o in visible if self._ages.get(o.track_id or 0, 0) >= SETTLED_FRAMES]
-        return settled or visible
 
     def scene(self) -> Scene:
         with self._lock:

@@ -491,6 +491,49 @@ class Plane:
 
 
 @dataclass(frozen=True)
+class SceneDecision:
+    """Which objects the user can mean and which one they mean, decided once, by vision.
+
+    ``candidates``: the settled tracks in view (a track younger than the tracker's confirmation may
+    still be the hand, and counts only while nothing settled is in view); ``focus``: the only
+    candidate, or the tracker's focus when it is being moved; None with several candidates is
+    ``ambiguous`` (the dialogue asks which one); ``moving``: the candidates being moved."""
+
+    candidates: tuple[int, ...] = ()
+    focus: int | None = None
+    moving: tuple[int, ...] = ()
+
+    @property
+    def ambiguous(self) -> bool:
+        return self.focus is None and len(self.candidates) > 1
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "candidates": list(self.candidates),
+            "focus": self.focus,
+            "ambiguous": self.ambiguous,
+            "moving": list(self.moving),
+        }
+
+    @classmethod
+    def from_json(cls, obj: Any) -> SceneDecision:
+        f = Fields(f"{VISION_OBJECTS}.scene", obj)
+        candidates = tuple(
+            Fields(f.relative, {"id": i}).integer("id") for i in f.items("candidates", MAX_OBJECTS)
+        )
+        moving = tuple(Fields(f.relative, {"id": i}).integer("id") for i in f.items("moving", MAX_OBJECTS))
+        focus = f.optional_integer("focus")
+        if focus is not None and focus not in candidates:
+            raise f.bad("focus", "must be one of the candidates")
+        if not set(moving) <= set(candidates):
+            raise f.bad("moving", "must list candidates only")
+        decision = cls(candidates, focus, moving)
+        if f.boolean("ambiguous") != decision.ambiguous:
+            raise f.bad("ambiguous", "must be true exactly when several candidates have no focus")
+        return decision
+
+
+@dataclass(frozen=True)
 class VisionObjects(Message):
     """The tracked objects of one processed frame."""
 
@@ -502,9 +545,12 @@ class VisionObjects(Message):
     plane: Plane | None
     focus: int | None
     objects: tuple[SeenObject, ...]
+    scene: SceneDecision | None = None  # None: a message of an older vision node, nothing decided
 
     @classmethod
-    def from_result(cls, result: FrameResult, frame_id: str) -> VisionObjects:
+    def from_result(
+        cls, result: FrameResult, frame_id: str, scene: SceneDecision | None = None
+    ) -> VisionObjects:
         """The message of a processed frame: the one serialiser of vision's FrameResult on the bus."""
         plane = None
         if result.plane is not None:
@@ -523,7 +569,7 @@ class VisionObjects(Message):
             )
             for o in result.objects
         )
-        return cls(result.stamp, frame_id, result.status.value, plane, result.focus_id, objects)
+        return cls(result.stamp, frame_id, result.status.value, plane, result.focus_id, objects, scene)
 
     @property
     def in_view(self) -> tuple[SeenObject, ...]:
@@ -537,6 +583,7 @@ class VisionObjects(Message):
             "plane": None if self.plane is None else self.plane.to_json(),
             "focus": self.focus,
             "objects": [o.to_json() for o in self.objects],
+            **({} if self.scene is None else {"scene": self.scene.to_json()}),
         }
 
     @classmethod
@@ -549,6 +596,7 @@ class VisionObjects(Message):
             plane=None if obj.get("plane") is None else Plane.from_json(obj["plane"]),
             focus=f.optional_integer("focus"),
             objects=tuple(SeenObject.from_json(o) for o in f.items("objects", MAX_OBJECTS, default=[])),
+            scene=None if obj.get("scene") is None else SceneDecision.from_json(obj["scene"]),
         )
 
 

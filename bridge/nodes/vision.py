@@ -74,6 +74,7 @@ class VisionNode(Node):
         self._lock = threading.Lock()
         self.frames_processed = 0
         self._seen_tracks: frozenset[int] = frozenset()  # the track ids of the newest processed frame
+        self.judge = SceneJudge(self.pipeline.config.tracker.confirm_frames)
 
     @property
     def backbone(self) -> str:
@@ -95,8 +96,9 @@ class VisionNode(Node):
         result = self.pipeline.process(frame)
         self.frames_processed += 1
         self._seen_tracks = frozenset(o.track_id for o in result.objects if o.track_id is not None)
+        scene = self.judge.decide(result)
         try:
-            self._objects.put(protocol.VisionObjects.from_result(result, frame.frame_id).encode())
+            self._objects.put(protocol.VisionObjects.from_result(result, frame.frame_id, scene).encode())
         except zenoh.ZError:  # the node is closing while this frame was processed
             if not self.stopping.is_set():
                 raise
@@ -104,15 +106,17 @@ class VisionNode(Node):
         with self._lock:
             collection = self._collection
         if collection is not None and not collection.done.is_set():
-            self._advance(collection, result)
+            self._advance(collection, result, scene)
 
-    def _advance(self, collection: Collection, result: FrameResult) -> None:
+    def _advance(self, collection: Collection, result: FrameResult, scene: protocol.SceneDecision) -> None:
+        """One processed frame of a collection: the named track's views, else those of the scene's
+        focus (none while the scene is ambiguous: collecting the largest would teach a guess)."""
         tracked = [o for o in result.objects if o.track_id is not None]
-        wanted = collection.track_id if collection.track_id is not None else wanted_object(result)
+        wanted = collection.track_id if collection.track_id is not None else scene.focus
         present = any(o.track_id == wanted for o in tracked) if wanted is not None else False
         config = self.collect_config
         collection.absent = 0 if present else collection.absent + 1
-        ambiguous = wanted is None and len(in_view(result)) > 1
+        ambiguous = collection.track_id is None and scene.ambiguous
         collection.ambiguous = collection.ambiguous + 1 if ambiguous else 0
         if collection.absent >= config.absent_frames and not collection.ambiguous:
             if collection.views:
@@ -206,19 +210,33 @@ def preview_png(views: list[View], count: int = 8, side: int = 64) -> str:
     return base64.b64encode(out.getvalue()).decode()
 
 
+class SceneJudge:
+    """The scene decision of each processed frame, made once and published on ``vision/objects``.
+
+    The tracker decides the focus (the moved object, else the previous focus, else the largest); this
+    publishes which tracks the user can mean and turns the tracker's guess among still objects into
+    "ambiguous". A track counts once it has been in view ``settle_frames`` processed frames (the
+    tracker's ``confirm_frames``: younger, it may still be the hand), or while nothing settled is."""
+
+    def __init__(self, settle_frames: int) -> None:
+        self.settle_frames = settle_frames
+        self._ages: dict[int, int] = {}
+
+    def decide(self, result: FrameResult) -> protocol.SceneDecision:
+        visible = in_view(result)
+        self._ages = {
+            o.track_id: self._ages.get(o.track_id, 0) + 1 for o in visible if o.track_id is not None
+        }
+        settled = [o for o in visible if self._ages.get(o.track_id or 0, 0) >= self.settle_frames] or visible
+        candidates = tuple(o.track_id for o in settled if o.track_id is not None)
+        moving = tuple(o.track_id for o in settled if o.moving and o.track_id is not None)
+        if len(candidates) == 1:
+            focus: int | None = candidates[0]
+        else:
+            focus = result.focus_id if result.focus_id in moving else None
+        return protocol.SceneDecision(candidates, focus, moving)
+
+
 def in_view(result: FrameResult) -> list[ObjectReport]:
-    """The tracked objects the user can mean: not lost, with points (as the dialogue counts them)."""
+    """The tracked objects the user can mean: not lost, with points."""
     return [o for o in result.objects if o.track_id is not None and o.status != "lost" and o.point_count]
-
-
-def wanted_object(result: FrameResult) -> int | None:
-    """The object a collection without a track id is for: the tracker's focus, unless it is a guess.
-
-    Among several objects in view the tracker's focus falls back to the previous focus or the largest
-    when none is being moved; collecting that one would teach whatever happens to be biggest, so
-    there is no wanted object then and the collection counts the frame as ambiguous.
-    """
-    objects = in_view(result)
-    if len(objects) > 1 and not any(o.moving for o in objects):
-        return None
-    return result.focus_id
