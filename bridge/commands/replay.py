@@ -7,8 +7,13 @@ import json
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bridge.commands.serve import add_network_arguments, add_service_arguments, service_config, settings_from
+from bridge.view.options import add_view_arguments
+
+if TYPE_CHECKING:
+    from bridge.replay import ReplayResult
 
 
 def register(verbs: argparse._SubParsersAction) -> None:
@@ -23,6 +28,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
     replay.add_argument("--speed", default="max", help="1 (recorded timing), any factor, or max (default)")
     replay.add_argument("--json", action="store_true", help="print turns, matches, knowledge as JSON")
     add_service_arguments(replay)
+    add_view_arguments(replay)
     replay.set_defaults(func=_replay, nlu="builtin")
 
 
@@ -51,6 +57,7 @@ def _replay(args: argparse.Namespace) -> int:
     from bridge.ports import Client
     from bridge.replay import check_recording, replay
     from bridge.service import factories
+    from bridge.view.attach import attached_view
     from bridge.world import open_loopback_pair
     from vision.recording import RecordingError
 
@@ -65,7 +72,7 @@ def _replay(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="apprentice-replay-") as tmp:
         if args.memory is None:
             config.memory = Path(tmp) / "memory.sqlite"
-        with open_loopback_pair() as (server, client):
+        with open_loopback_pair() as (server, client), attached_view(client, robot, args) as view:
             nodes = [f(server, robot) for f in factories(["vision", "memory", "nlu", "dialogue"], config)]
             for node in nodes:
                 node.start()
@@ -81,8 +88,15 @@ def _replay(args: argparse.Namespace) -> int:
             finally:
                 for node in reversed(nodes):
                     node.close()
-    if args.json:
-        print(json.dumps(result.to_json(), indent=2))
+            _print_result(result, args.json)
+            if view is not None and view.server is not None:  # scrub the replay on its timeline
+                view.hold(f"replay done; the view stays up at {view.server.url}")
+    return 0
+
+
+def _print_result(result: ReplayResult, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(result.to_json(), indent=2), flush=True)
     else:
         for turn in result.turns:
             mark = "  " if turn.matched else "! "
@@ -91,7 +105,5 @@ def _replay(args: argparse.Namespace) -> int:
             for expected, actual in zip(turn.expected, turn.actual, strict=False):
                 print(f"{mark}robot: {actual}" + ("" if expected == actual else f"   (recorded: {expected})"))
         summary = result.to_json()
-        print(
-            f"{summary['matched']} matched, {summary['mismatched']} mismatched; knowledge: {result.knowledge}"
-        )
-    return 0
+        counts = f"{summary['matched']} matched, {summary['mismatched']} mismatched"
+        print(f"{counts}; knowledge: {result.knowledge}", flush=True)

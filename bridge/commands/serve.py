@@ -8,10 +8,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from bridge.console import CLIError
+from bridge.view.options import add_view_arguments
 
 if TYPE_CHECKING:
     from bridge.config import ZenohSettings
     from bridge.service import ServiceConfig
+
+EMPTY_SCENE = "synthetic:empty"
 
 
 def add_network_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,6 +33,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
     serve.add_argument("--record", type=Path, metavar="FILE.mcap", help="record the session")
     add_service_arguments(serve)
     add_network_arguments(serve)
+    add_view_arguments(serve)
     serve.set_defaults(func=_serve)
 
     router = verbs.add_parser("router", help="run a Zenoh router (no zenohd binary is needed)")
@@ -46,11 +50,13 @@ def settings_from(args: argparse.Namespace) -> ZenohSettings:
     )
 
 
-def add_service_arguments(parser: argparse.ArgumentParser) -> None:
-    """What the robot's nodes run with: the scene, the memory file, the NLU backend, the features."""
-    parser.add_argument(
-        "--scene", default="synthetic:empty", help="camera source: synthetic:CATEGORY, pcd:PATH"
-    )
+def add_service_arguments(parser: argparse.ArgumentParser, *, scene: bool = True) -> None:
+    """What the robot's nodes run with: the scene (not for the demo, whose plan says what is shown),
+    the memory file, the NLU backend, the features."""
+    if scene:
+        parser.add_argument(
+            "--scene", default=EMPTY_SCENE, help="camera source: synthetic:CATEGORY, pcd:PATH"
+        )
     parser.add_argument("--rate", type=positive, default=15.0, help="camera frames per second")
     parser.add_argument(
         "--camera-downscale", type=int, choices=[1, 2, 4], default=1, help="publish 1/N of the resolution"
@@ -73,7 +79,7 @@ def service_config(args: argparse.Namespace) -> ServiceConfig:
     from nlu import NLUConfig
 
     config = ServiceConfig(
-        scene=args.scene,
+        scene=getattr(args, "scene", EMPTY_SCENE),
         rate_hz=args.rate,
         camera_downscale=args.camera_downscale,
         camera_compressed=args.camera_compressed,
@@ -105,7 +111,7 @@ def check_service(args: argparse.Namespace, names: Sequence[str]) -> None:
     unknown = [n for n in names if n not in FACTORIES]
     if unknown:
         raise CLIError(f"unknown node(s) {', '.join(unknown)}; known: {', '.join(FACTORIES)}")
-    scene, memory = args.scene, args.memory or memory_path()
+    scene, memory = getattr(args, "scene", EMPTY_SCENE), args.memory or memory_path()
     if "camera" in names:
         from vision.sources import SourceError, open_source
 
@@ -125,11 +131,13 @@ def check_service(args: argparse.Namespace, names: Sequence[str]) -> None:
 def _serve(args: argparse.Namespace) -> int:
     from bridge.runtime import run_nodes
     from bridge.service import ALL, factories
+    from bridge.view.attach import opened_view
 
     names = list(ALL) if args.nodes == "all" else [n.strip() for n in args.nodes.split(",") if n.strip()]
     check_service(args, names)
     built = factories(names, service_config(args))
-    run_nodes(settings_from(args), built, record=args.record)
+    with opened_view(args) as view:  # the view node joins the served nodes on their session
+        run_nodes(settings_from(args), [*built, *([view.node] if view else [])], record=args.record)
     return 0
 
 

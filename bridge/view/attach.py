@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import zenoh
 
+from bridge.view.node import ViewNode
 from bridge.view.scene import SceneLogger, ViewConfig
 from bridge.view.server import ViewerServer, open_stream
 
@@ -29,6 +30,10 @@ class View:
     def url(self) -> str | None:
         return None if self.server is None else self.server.url
 
+    def node(self, session: zenoh.Session, robot: str) -> ViewNode:
+        """The node that feeds this view from ``session`` (a NodeFactory for bridge.runtime)."""
+        return ViewNode(session, robot, scene=self.scene)
+
     def hold(self, what: str) -> None:
         """Keep the view up (after the verb's work is done, or as the verb), until Ctrl-C or SIGTERM."""
         print(f"{what}; Ctrl-C to quit", file=sys.stderr, flush=True)
@@ -43,10 +48,9 @@ class View:
 
 
 @contextlib.contextmanager
-def attached_view(session: zenoh.Session, robot: str, args: argparse.Namespace) -> Iterator[View | None]:
-    """The view the flags ask for, running on ``session`` for ``robot`` (None: no flag given)."""
-    from bridge.view.node import ViewNode
-
+def opened_view(args: argparse.Namespace) -> Iterator[View | None]:
+    """The viewer and/or .rrd file the flags ask for (None: no flag given); ``View.node`` makes the
+    node that feeds it, for whichever session the verb runs."""
     if not args.view and args.save is None:
         yield None
         return
@@ -55,15 +59,11 @@ def attached_view(session: zenoh.Session, robot: str, args: argparse.Namespace) 
     server = ViewerServer(args.view_address, args.view_port) if args.view else None
     try:
         stream = open_stream(server, args.save)
-        scene = SceneLogger(stream, ViewConfig(max_hz=args.view_rate))
-        node = ViewNode(session, robot, scene=scene)
-        node.start()
         if server is not None:
             print(f"view: open {server.url}", file=sys.stderr, flush=True)
         try:
-            yield View(scene, server)
+            yield View(SceneLogger(stream, ViewConfig(max_hz=args.view_rate)), server)
         finally:
-            node.close()
             stream.flush(timeout_sec=10.0)
             stream.disconnect()
             if args.save is not None:
@@ -71,3 +71,18 @@ def attached_view(session: zenoh.Session, robot: str, args: argparse.Namespace) 
     finally:
         if server is not None:
             server.close()
+
+
+@contextlib.contextmanager
+def attached_view(session: zenoh.Session, robot: str, args: argparse.Namespace) -> Iterator[View | None]:
+    """The view the flags ask for, its node running on ``session`` for ``robot``."""
+    with opened_view(args) as view:
+        if view is None:
+            yield None
+            return
+        node = view.node(session, robot)
+        node.start()
+        try:
+            yield view
+        finally:
+            node.close()
