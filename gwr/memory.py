@@ -32,6 +32,7 @@ Export/import uses one portable ``.npz`` (arrays plus a JSON manifest stored as 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import logging
 import os
@@ -525,6 +526,12 @@ class PerceptualMemory:
 
     def import_(self, path: str | os.PathLike[str]) -> list[str]:
         """Add the classes of an export; a label that exists already is merged with the imported one."""
+        return self.import_report(path).imported
+
+    def import_report(self, path: str | os.PathLike[str]) -> ImportReport:
+        """``import_``, saying also which classes were skipped: a class whose showings this memory
+        already holds (imported before, or exported from this very state) is not added again, so
+        importing one export twice changes nothing."""
         manifest, states = read_export(path)
         backbone, dim = manifest["backbone"], manifest["dim"]
         if self.backbone is None and backbone is not None:
@@ -532,9 +539,15 @@ class PerceptualMemory:
             self.learner.dim = self.dim
         elif backbone != self.backbone or dim != self.dim:
             raise BackboneMismatchError(str(backbone), dim, str(self.backbone), self.dim)
-        imported = []
+        report = ImportReport([], [])
         with self._transaction() as db:
+            held = self._held_showings(db)
             for entry, state in zip(manifest["classes"], states, strict=True):
+                digest = _digest(state)
+                if digest in held:
+                    report.skipped.append(entry["label"])
+                    continue
+                held.add(digest)
                 try:
                     network = GWRNetwork.from_state(state, self.config.gwr)
                 except ValueError as error:
@@ -546,9 +559,36 @@ class PerceptualMemory:
                     if alias not in self.learner:
                         self.learner.alias(alias, label)
                 self._write_network(db, label)
-                imported.append(label)
+                report.imported.append(label)
             self._sync_names(db)
-        return imported
+            db.execute(
+                "INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)",
+                (IMPORTED_KEY, json.dumps(sorted(held))),
+            )
+        return report
+
+    def _held_showings(self, db: sqlite3.Connection) -> set[str]:
+        """Digests of the networks imported so far and of every class as it stands now."""
+        row = db.execute("SELECT value FROM meta WHERE key = ?", (IMPORTED_KEY,)).fetchone()
+        held = set(json.loads(row[0])) if row else set()
+        return held | {_digest(self.learner.network(label).state()) for label in self.learner}
+
+
+IMPORTED_KEY = "imported_networks"  # meta: digests of the imported classes (import is idempotent)
+
+
+@dataclass(frozen=True)
+class ImportReport:
+    imported: list[str]  # labels that received knowledge
+    skipped: list[str]  # labels of the export this memory already held
+
+
+def _digest(state: NetworkState) -> str:
+    """Identifies a class's learned showings: the network's arrays and sample count."""
+    hasher = hashlib.sha256(str(state.samples).encode())
+    for array in (state.weights, state.edges):
+        hasher.update(np.ascontiguousarray(array).tobytes())
+    return hasher.hexdigest()[:32]
 
 
 def read_export(path: str | os.PathLike[str]) -> tuple[dict[str, Any], list[NetworkState]]:

@@ -97,12 +97,50 @@ def _apply(memory: Any, args: argparse.Namespace) -> dict[str, Any]:
     if action == "alias":
         return {"ok": True, "alias": args.alias, "label": memory.alias(args.alias, args.label)}
     if action == "rename":
-        return {"ok": True, "label": memory.rename(args.label, args.new)}
+        old = memory.learner.resolve(args.label)
+        return {"ok": True, "renamed": old, "label": memory.rename(args.label, args.new)}
     if action == "merge":
-        return {"ok": True, "label": memory.merge(args.source, args.target)}
+        return _merge(memory, args.source, args.target)
     if action == "export":
         return {"ok": True, "file": str(args.file), "labels": memory.export(args.file)}
-    return {"ok": True, "file": str(args.file), "imported": memory.import_(args.file)}
+    return _import(memory, args.file)
+
+
+def _sizes(memory: Any) -> dict[str, Any]:
+    return {s.label: s for s in memory.labels()}
+
+
+def _merge(memory: Any, source: str, target: str) -> dict[str, Any]:
+    """Fold ``source`` into ``target`` and say what moved: the views, showings and names."""
+    before = _sizes(memory)
+    source_key, target_key = memory.learner.resolve(source), memory.learner.resolve(target)
+    label = memory.merge(source, target)
+    moved, after = before[source_key], _sizes(memory)[label]
+    return {
+        "ok": True,
+        "merged": source_key,
+        "into": target_key,
+        "label": label,
+        "views_moved": moved.views,
+        "showings_moved": moved.episodes,
+        "views": after.views,
+        "showings": after.episodes,
+        "aliases": list(after.aliases),
+    }
+
+
+def _import(memory: Any, file: Path) -> dict[str, Any]:
+    """Import an export; what each label gained, and what was skipped as already held."""
+    before = _sizes(memory)
+    report = memory.import_report(file)
+    after = _sizes(memory)
+    gained = {
+        label: after[label].views - (before[label].views if label in before else 0)
+        for label in report.imported
+    }
+    new = [label for label in report.imported if label not in before]
+    return {"ok": True, "file": str(file), "imported": report.imported, "new": new,
+            "views_added": gained, "skipped": report.skipped}  # fmt: skip
 
 
 def _describe(args: argparse.Namespace, result: dict[str, Any]) -> str:
@@ -124,11 +162,28 @@ def _describe(args: argparse.Namespace, result: dict[str, Any]) -> str:
         return f"forgot {result['forgotten']!r}"
     if action == "alias":
         return f"{result['alias']!r} now also names {result['label']!r}"
-    if action in ("rename", "merge"):
-        return f"the label is now {result['label']!r}"
+    if action == "rename":
+        return f"renamed {result['renamed']!r} to {result['label']!r} (the old name stays an alias)"
+    if action == "merge":
+        return (
+            f"merged {result['merged']!r} into {result['into']!r}: {result['views_moved']} views from "
+            f"{result['showings_moved']} showing(s) moved; {result['label']!r} now has {result['views']} "
+            f"views from {result['showings']} showing(s), also named {', '.join(result['aliases']) or '-'}"
+        )
     if action == "export":
         return f"exported {result['labels']} label(s) to {result['file']}"
-    return f"imported {len(result['imported'])} label(s): {', '.join(result['imported'])}"
+    return _describe_import(result)
+
+
+def _describe_import(result: dict[str, Any]) -> str:
+    parts = [
+        f"{label} (+{result['views_added'][label]} views{', new' if label in result['new'] else ''})"
+        for label in result["imported"]
+    ]
+    text = f"imported from {result['file']}: {', '.join(parts) or 'nothing'}"
+    if result["skipped"]:
+        text += f"; already known, not added again: {', '.join(result['skipped'])}"
+    return text
 
 
 def _emit(args: argparse.Namespace, result: dict[str, Any], text: str) -> int:
