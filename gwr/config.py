@@ -99,6 +99,9 @@ class LearnerConfig:
     """Showing distance assumed while no class has been shown twice (normalised units)."""
     prior_weight: float = 1.0
     """How many showings the cross-class prior is worth when shrinking a young class's scale."""
+    fit_floor: float = 1.0
+    """A class's open-set scale is at least this times the mean pre-update distance of its learned
+    views (``GWRNetwork.novelty_mean``): what keeps an object known on the scene it was taught on."""
     fusion: Fusion = "median"
     """Multi-view fusion: median per-class distance over the views (robust to a few occluded or
     mis-segmented views), or majority vote of the views that pass the open-set rule."""
@@ -112,5 +115,7 @@ class LearnerConfig:
             raise ValueError(f"unknown_threshold must be positive, got {self.unknown_threshold}")
         if self.prior_scale <= 0.0 or self.prior_weight < 0.0:
             raise ValueError("prior_scale must be positive and prior_weight non-negative")
+        if self.fit_floor < 0.0:
+            raise ValueError(f"fit_floor must be non-negative, got {self.fit_floor}")
         if self.fusion not in ("median", "vote"):
             raise ValueError(f"fusion must be 'median' or 'vote', got {self.fusion!r}")

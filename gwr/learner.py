@@ -16,7 +16,10 @@ the class already knew. Recognition fuses the same statistic for the query, so a
 its fused distance to the nearest class divided by that class's mean showing distance: about 1 for a
 new showing of a known object, above ``unknown_threshold`` for an *unknown* one. A class seen in few
 showings has its scale shrunk towards the median over the classes (worth ``prior_weight`` showings),
-or towards ``prior_scale`` while no class has been shown twice.
+or towards ``prior_scale`` while no class has been shown twice. **Known objects stay known**: a
+class's scale is never below ``fit_floor`` times the mean distance between the views it learned (a
+class shown once would otherwise borrow the scale of other, better-known classes and turn away more
+views of the very scene it was just taught on).
 """
 
 from __future__ import annotations
@@ -266,7 +269,9 @@ class Learner:
         prior = float(np.median(measured)) if measured else self.config.prior_scale
         w0 = self.config.prior_weight
         scales = [(count * mean + w0 * prior) / max(count + w0, 1e-12) for count, mean in stats]
-        return np.maximum(np.array(scales, dtype=np.float64), 1e-6)
+        # known objects stay known: never below the spread of the class's own learned views
+        floors = [self.config.fit_floor * n.novelty_mean for n in nets]
+        return np.maximum(np.maximum(np.array(scales, dtype=np.float64), floors), 1e-6)
 
     # ------------------------------------------------------------- labels
 

@@ -217,6 +217,12 @@ class GWRNetwork:
         return self._nov_count, math.sqrt(self._nov_sq / self._nov_count)
 
     @property
+    def novelty_mean(self) -> float:
+        """Mean pre-update winner distance of the learned inputs (0 before any): how far apart the
+        views it learned lay, the spread a view of an already seen scene has from its nodes."""
+        return self._nov_sum / self._nov_count if self._nov_count else 0.0
+
+    @property
     def showing_novelty(self) -> tuple[int, float]:
         """(count, mean) of the recorded showing distances (see ``record_showing``)."""
         if self._show_count == 0:

@@ -14,6 +14,7 @@ import io
 import logging
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,6 +27,7 @@ from bridge.node import Node, Payload
 from vision.features import FeatureExtractor, FeatureInput, make_extractor
 from vision.pipeline import FrameResult, ObjectReport, PipelineConfig, VisionPipeline
 from vision.preprocess import View
+from vision.streaming import BackgroundExtraction
 
 log = logging.getLogger(__name__)
 COLLECT_WORKERS = 4
@@ -51,6 +53,7 @@ class Collection:
     ambiguous: int = 0
     status: str | None = None  # set when the collection ends early
     done: threading.Event = field(default_factory=threading.Event)
+    extraction: BackgroundExtraction | None = None  # features extracted while the views arrive
 
 
 class VisionNode(Node):
@@ -73,6 +76,7 @@ class VisionNode(Node):
         self._collection: Collection | None = None
         self._lock = threading.Lock()
         self.frames_processed = 0
+        self._extract_pool = ThreadPoolExecutor(1, thread_name_prefix="features")
         self._seen_tracks: frozenset[int] = frozenset()  # the track ids of the newest processed frame
         self.judge = SceneJudge(self.pipeline.config.tracker.confirm_frames)
 
@@ -134,6 +138,8 @@ class VisionNode(Node):
         if collection.track_id is None:
             collection.track_id = view.track_id  # stay with the object the views started on
         collection.views.append(view)
+        if collection.extraction is not None:
+            collection.extraction.add(FeatureInput.from_view(view))
         self._publish_progress(collection, result.stamp)
         if len(collection.views) >= collection.needed:
             self._finish(collection, "complete")
@@ -154,6 +160,7 @@ class VisionNode(Node):
             preview=request.preview,
             wait_for_object=request.wait_for_object,
         )
+        collection.extraction = BackgroundExtraction(self.extractor, self._extract_pool)
         if collection.track_id is not None and collection.track_id not in self._seen_tracks:
             # a track vision does not follow now never comes back under its id: say so at once
             return self._reply(collection, "no_object")
@@ -184,12 +191,18 @@ class VisionNode(Node):
             track_id=None if collection.track_id is None else str(collection.track_id),
             views=len(views),
             backbone=self.backbone,
-            features=self.features(views) if views else None,
+            features=self._collected_features(collection, views) if views else None,
             preview=preview_png(views) if collection.preview and views else None,
         )
 
     def features(self, views: list[View]) -> npt.NDArray[np.float32]:
         return self.extractor([FeatureInput.from_view(v) for v in views])
+
+    def _collected_features(self, collection: Collection, views: list[View]) -> npt.NDArray[np.float32]:
+        """Mostly extracted already, while the views arrived (vision.streaming)."""
+        if collection.extraction is None:
+            return self.features(views)
+        return collection.extraction.features(len(views))
 
     def _on_cancel(self, payload: Payload) -> None:
         request = protocol.CollectCancel.parse(payload)

@@ -161,7 +161,7 @@ def test_bad_features_are_rejected_without_changing_knowledge(centers: np.ndarra
 
 
 def test_each_new_showing_records_how_far_it_landed(centers: np.ndarray) -> None:
-    learner = Learner()
+    learner = Learner(LearnerConfig(fit_floor=0.0))  # the shrinkage alone (the floor: below)
     first, second = views(centers[0], 30, seed=1), views(centers[0], 30, seed=2)
     learner.learn("mug", first)
     assert learner.network("mug").showing_novelty == (0, 0.0)
@@ -173,3 +173,22 @@ def test_each_new_showing_records_how_far_it_landed(centers: np.ndarray) -> None
     learner.learn("cup", views(centers[1], 30, seed=3))
     query = learner.recognize(views(centers[1], 10, seed=4))
     assert query.label == "cup" and query.score == pytest.approx(query.distance / mean, rel=1e-5)
+
+
+@pytest.mark.parametrize("fit_floor, known", [(1.0, True), (0.0, False)])
+def test_an_object_just_learned_stays_known_on_the_same_scene(
+    centers: np.ndarray, fit_floor: float, known: bool
+) -> None:
+    """The banana of issue 12: with the mug known from near-identical showings (a small showing
+    scale), the banana is taught once; more views of the same banana scene must not be *unknown*.
+    Without the floor (``fit_floor = 0``) the banana borrows the mug's small scale and is rejected."""
+    learner = Learner(LearnerConfig(fit_floor=fit_floor))
+    mug = views(centers[0], 30, seed=1, spread=0.05)
+    for showing in range(3):
+        learner.learn("mug", mug + 0.01 * np.random.default_rng(showing).normal(size=mug.shape))
+    learner.learn("banana", views(centers[1], 30, seed=2))
+    for query in range(4):
+        answer = learner.recognize(views(centers[1], 10, seed=10 + query))
+        assert answer.label == "banana" and answer.known is known
+    # the floor does not open the door to anything: a far object is still unknown
+    assert not learner.recognize(views(centers[2], 10, seed=20)).known

@@ -390,3 +390,19 @@ def test_two_stream_extractor_streams_weights_and_identity() -> None:
     assert heavier.identity != ex.identity and heavier.name == ex.name
     with pytest.raises(FeatureError, match="color_weight"):
         TwoStreamConfig(color_weight=1.5)
+
+
+def test_background_extraction_gives_the_batch_features(small: ResNetExtractor) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    from vision.streaming import BackgroundExtraction
+
+    v = views(7)
+    with ThreadPoolExecutor(1) as pool:
+        streaming = BackgroundExtraction(small, pool, batch=3)
+        for view in v:
+            streaming.add(view)
+        np.testing.assert_allclose(streaming.features(6), small(v)[:6], rtol=1e-4, atol=1e-4)
+        assert streaming.features(7).shape == (7, small.dim)
+        with pytest.raises(ValueError, match="only 7"):
+            streaming.features(8)
