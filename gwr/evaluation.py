@@ -11,6 +11,8 @@
 3. Open set: some categories are never taught; AUROC of the learner's novelty score and the
    accuracy/unknown trade-off of its threshold.
 4. Forgetting: accuracy on the first-learned categories before and after all the others are learned.
+5. Few-view: every category taught from a few random views (one showing), every other view
+   recognised alone: how far a handful of views carries.
 
 An *instance* in the paper's sense is one showing: one object instance seen in one session, many
 views. Every protocol talks to the learner only through ``learn(label, features)`` and
@@ -566,3 +568,51 @@ def _learn_shuffled(
 ) -> None:
     for i in rng.permutation(len(showings)):
         learner.learn(showings[i].label, data.features[showings[i].rows])
+
+
+# ---------------------------------------------------------------- 5. few-view recognition
+
+
+@dataclass(frozen=True)
+class FewViewConfig:
+    runs: int = 10
+    seed: int = 0
+    views: int = 4
+    """Views taught per category (one showing); every other view of the category is a query."""
+
+
+def few_view(
+    data: FeatureSet, make_learner: LearnerFactory, config: FewViewConfig | None = None
+) -> dict[str, Any]:
+    """Teach each category ``config.views`` random views, then recognise each remaining view alone.
+
+    ``accuracy``: the nearest class is right (closed set); ``open_accuracy``: right *and* accepted by
+    the open-set rule (an *unknown* answer counts as wrong).
+    """
+    config = config or FewViewConfig()
+    classes = data.classes
+    rows_of = {c: np.flatnonzero(data.labels == c) for c in classes}
+    if any(len(r) <= config.views for r in rows_of.values()):
+        raise EvaluationError(f"few-view needs more than {config.views} views of every category")
+    runs: list[dict[str, float]] = []
+    for run in range(config.runs):
+        rng = np.random.default_rng((config.seed, run))
+        learner = make_learner()
+        queries = []
+        for c in [classes[i] for i in rng.permutation(len(classes))]:
+            picked = rng.permutation(rows_of[c])
+            learner.learn(c, data.features[picked[: config.views]])
+            queries.append(picked[config.views :])
+        rows = np.concatenate(queries)
+        recognitions = [learner.recognize(data.features[r : r + 1]) for r in rows]
+        truth = data.labels[rows]
+        closed = np.array([closed_label(r) for r in recognitions]) == truth
+        opened = np.array([open_label(r) for r in recognitions], dtype=object) == truth
+        runs.append({"accuracy": float(closed.mean()), "open_accuracy": float(opened.mean())})
+    return {
+        "views_taught": config.views,
+        "queries_per_run": int(sum(len(r) - config.views for r in rows_of.values())),
+        **{f"{k}_mean": float(np.mean([r[k] for r in runs])) for k in ("accuracy", "open_accuracy")},
+        "accuracy_std": float(np.std([r["accuracy"] for r in runs])),
+        "runs": runs,
+    }

@@ -1,8 +1,10 @@
-"""``apprentice eval PROTOCOL``: incremental, teacher, openset and forgetting on the synthetic corpus.
+"""``apprentice eval PROTOCOL``: incremental, teacher, openset, forgetting and fewview.
 
-The corpus (vision.synthetic: the main categories, every instance, the four sessions) is rendered once
-into preprocessed views (vision.backbone.ViewStore), turned into features by the chosen extractor
-through the feature cache, and handed to gwr.evaluation as plain arrays. Results are printed (a table,
+The data (``--data``) is the synthetic corpus (vision.synthetic: the main categories, every
+instance, the four sessions), rendered once into preprocessed views (vision.backbone.ViewStore), or
+``images:DIR``, a folder of real object views (vision.sources.images.read_view_folder: a lab's own
+captures, or COIL-100). Views are turned into features by the chosen extractor through the feature
+cache and handed to gwr.evaluation as plain arrays. Results are printed (a table,
 or one JSON object with ``--json``) and written to ``--out`` as JSON and PNG plots.
 """
 
@@ -17,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 logger = logging.getLogger(__name__)
-PROTOCOLS = ("incremental", "teacher", "openset", "forgetting")
+PROTOCOLS = ("incremental", "teacher", "openset", "forgetting", "fewview")
 
 
 def register(verbs: argparse._SubParsersAction) -> None:
@@ -28,6 +30,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
         "teacher": "simulated teacher of the open-ended protocol (TLC, QCI, AIC, GCA, APA)",
         "openset": "AUROC and accuracy/unknown trade-off with never-taught categories",
         "forgetting": "accuracy on the first-learned categories after learning all others",
+        "fewview": "each category taught from 4 random views, every other view recognised alone",
     }
     for name in PROTOCOLS:
         sub = protocols.add_parser(name, help=helps[name])
@@ -51,9 +54,16 @@ def register(verbs: argparse._SubParsersAction) -> None:
 def add_corpus_arguments(parser: argparse.ArgumentParser) -> None:
     """Which data and which features (shared with ``apprentice bench features``)."""
     parser.add_argument(
+        "--data",
+        default="synthetic",
+        help="synthetic (the rendered corpus, default) or images:DIR: DIR/<category>/<instance>/<view>.png "
+        "(optional <view>.depth.png 16-bit mm, <view>.mask.png) or COIL-100's objN__ANGLE.png",
+    )
+    parser.add_argument(
         "--features",
         default="default",
-        help="default (the shipped backbone), shipped, random, imagenet, handmade, or a weights file",
+        help="default (= lite0: ImageNet EfficientNet-Lite0 colour + shipped resnet10 normals), lite0, "
+        "shipped, random, imagenet, handmade, or a weights file",
     )
     parser.add_argument("--architecture", default=None, help="resnet10/18/34/50 (default: the weights')")
     parser.add_argument(
@@ -85,7 +95,7 @@ def _handle(args: argparse.Namespace) -> int:
 
     try:
         corpus = load_corpus(args)
-    except (ValueError, RuntimeError, OSError) as exc:
+    except (ValueError, RuntimeError, OSError, LookupError) as exc:
         print(f"apprentice eval: {exc}", file=sys.stderr)
         return 2
     start = time.monotonic()
@@ -117,20 +127,11 @@ def load_corpus(args: argparse.Namespace) -> dict[str, Any]:
     from vision.backbone import RenderConfig, ViewStore, base_reference_views
     from vision.feature_cache import FeatureCache
     from vision.features import Standardizer, collinearity, make_extractor
-    from vision.synthetic.catalog import load_catalog
 
     start = time.monotonic()
-    catalog = load_catalog()
-    names = args.categories.split(",") if args.categories else catalog.ids()
-    sessions = [int(s) for s in args.sessions.split(",")]
     width, height = (int(v) for v in args.resolution.lower().split("x"))
     store = ViewStore(args.views_dir, RenderConfig(width=width, height=height, n_frames=args.frames))
-
-    def instances(category: str) -> list[int]:
-        ids = [i.id for i in catalog.category(category).instances]
-        return ids[: args.instances] if args.instances else ids
-
-    views = store.collect(names, instances, sessions)
+    views, sessions = _views(args, store)
     if not views.views:
         raise ValueError("the selected showings produced no views")
     overrides: dict[str, Any] = {"pooling": args.pooling}
@@ -160,6 +161,7 @@ def load_corpus(args: argparse.Namespace) -> dict[str, Any]:
             "cache_misses": cache.stats.misses,
         },
         "summary": {
+            "data": args.data,
             "categories": len(data.classes),
             "showings": len(data.showings()),
             "views": len(data.labels),
@@ -171,13 +173,37 @@ def load_corpus(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def _views(args: argparse.Namespace, store: Any) -> tuple[Any, list[int]]:
+    """The views of ``--data`` (with ``--categories`` / ``--instances`` applied) and their sessions."""
+    from vision.sources.images import read_view_folder
+    from vision.synthetic.catalog import load_catalog
+
+    wanted = set(args.categories.split(",")) if args.categories else None
+    if args.data.startswith("images:"):
+        views = read_view_folder(Path(args.data.removeprefix("images:")).expanduser(), wanted, log_every=10)
+        return views, sorted({int(s) for s in views.sessions})
+    if args.data != "synthetic":
+        raise ValueError(f"--data must be synthetic or images:DIR, got {args.data!r}")
+    catalog = load_catalog()
+    names = sorted(wanted) if wanted else catalog.ids()
+    sessions = [int(s) for s in args.sessions.split(",")]
+
+    def instances(category: str) -> list[int]:
+        ids = [i.id for i in catalog.category(category).instances]
+        return ids[: args.instances] if args.instances else ids
+
+    return store.collect(names, instances, sessions), sessions
+
+
 def run_protocol(protocol: str, data: Any, runs: int, seed: int) -> dict[str, Any]:
     from gwr import Learner, LearnerConfig
     from gwr.evaluation import (
+        FewViewConfig,
         ForgettingConfig,
         IncrementalConfig,
         OpenSetConfig,
         TeacherConfig,
+        few_view,
         forgetting,
         incremental_accuracy,
         open_set,
@@ -197,6 +223,8 @@ def run_protocol(protocol: str, data: Any, runs: int, seed: int) -> dict[str, An
         return simulated_teacher(data, make_learner, TeacherConfig(runs=runs, seed=seed))
     if protocol == "openset":
         return open_set(data, make_learner, OpenSetConfig(runs=runs, seed=seed))
+    if protocol == "fewview":
+        return few_view(data, make_learner, FewViewConfig(runs=runs, seed=seed))
     return forgetting(data, make_learner, ForgettingConfig(runs=runs, seed=seed))
 
 
@@ -212,6 +240,8 @@ def write_plots(protocol: str, result: dict[str, Any], out: Path) -> list[Path]:
         return [plots.plot_teacher(result, out / "teacher.png")]
     if protocol == "openset":
         return [plots.plot_openset(result, out / "openset.png")]
+    if protocol == "fewview":
+        return []
     return [plots.plot_forgetting(result, out / "forgetting.png")]
 
 
@@ -229,6 +259,8 @@ def _summary(protocol: str, result: dict[str, Any]) -> dict[str, Any]:
         return {**head, **{k: round(result[k], 3) for k in ("TLC", "QCI", "AIC", "GCA", "APA")}}
     if protocol == "openset":
         return {**head, "AUROC": result["auroc_mean"], **result["operating_point"]}
+    if protocol == "fewview":
+        return {**head, **{k: round(result[k], 3) for k in ("accuracy_mean", "open_accuracy_mean")}}
     return {**head, **{k: round(result[k], 3) for k in ("before_mean", "after_mean", "drop_mean")}}
 
 
