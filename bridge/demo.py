@@ -17,8 +17,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import zenoh
-from PIL import Image, ImageDraw
+from PIL import Image
 
 from bridge import protocol
 from bridge.ports import (
@@ -118,7 +119,8 @@ class DemoReport:
     recognitions: list[Recognised] = field(default_factory=list)
     knowledge: list[dict[str, object]] = field(default_factory=list)
     previews: dict[str, list[bytes]] = field(default_factory=dict)
-    duration_s: float = 0.0
+    duration_s: float = 0.0  # the conversation, from the first showing to the last answer
+    wall_s: float = 0.0  # the whole command, start-up included (set by the CLI verb)
 
     @property
     def learn_episodes(self) -> list[tuple[str, float]]:
@@ -291,26 +293,31 @@ def format_transcript(report: DemoReport) -> str:
         times = ", ".join(f"{label} {seconds:.1f} s" for label, seconds in episodes)
         mean = sum(seconds for _, seconds in episodes) / len(episodes)
         out.append(f'learning, "Yes." to "I finished learning": {times} (mean {mean:.1f} s)')
-    out.append(f"demo took {report.duration_s:.1f} s")
+    if report.wall_s:
+        startup = report.wall_s - report.duration_s
+        out.append(
+            f"demo took {report.wall_s:.1f} s: {startup:.1f} s starting the robot, "
+            f"{report.duration_s:.1f} s of conversation"
+        )
+    else:
+        out.append(f"the conversation took {report.duration_s:.1f} s")
     return "\n".join(out)
 
 
 def write_summary(report: DemoReport, path: Path) -> None:
-    """One row per learned label: its name and the colour crops it was learned from."""
+    """A page to read: each learned label with its size and crops, each "What is this?" with its
+    verdict, the counts in the title."""
+    from gwr.plots import Check, LearnedRow, plot_learned
+
+    knowledge = {str(k["label"]): k for k in report.knowledge}
     rows = [
-        (label, [Image.open(io.BytesIO(png)) for png in strips]) for label, strips in report.previews.items()
+        LearnedRow(
+            label,
+            tuple(str(a) for a in knowledge.get(label, {}).get("aliases", ())),  # type: ignore[attr-defined]
+            int(knowledge.get(label, {}).get("views", 0)),  # type: ignore[call-overload]
+            [np.asarray(Image.open(io.BytesIO(png)).convert("RGB")) for png in strips],
+        )
+        for label, strips in report.previews.items()
     ]
-    width = max((sum(im.width for im in images) for _, images in rows), default=256) + 160
-    height = max(1, sum(max((im.height for im in images), default=64) for _, images in rows))
-    sheet = Image.new("RGB", (width, height), "white")
-    draw = ImageDraw.Draw(sheet)
-    y = 0
-    for label, images in rows:
-        draw.text((8, y + 24), label, fill="black")
-        x = 160
-        for image in images:
-            sheet.paste(image, (x, y))
-            x += image.width
-        y += max((im.height for im in images), default=64)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    sheet.save(path)
+    checks = [Check(r.scene, r.truth, r.answer, r.verdict) for r in report.recognitions]
+    plot_learned(rows, checks, path, "What the robot learned in the demo")

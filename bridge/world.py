@@ -78,6 +78,7 @@ class RobotService:
         self.client = zenoh.open(ZenohSettings(listen=[], connect=[endpoint], robot=ROBOT).to_zenoh())
         self.nodes: list[Node] = []
         self._memory: MemoryNode | None = None
+        self.memory_file: Path | None = None
         self._tmp = tempfile.TemporaryDirectory(prefix="apprentice-dialogues-")
         self._taught: dict[str, CollectedViews] = {}
         self._memories = 0
@@ -104,11 +105,12 @@ class RobotService:
         return next(n for n in self.nodes if isinstance(n, VisionNode)).backbone
 
     def fresh_memory(self, learner: LearnerConfig | None = None) -> Path:
-        """Replace the memory node by one on a new, empty file."""
+        """Replace the memory node by one on a new, empty file (``memory_file`` instead when set: the
+        demo keeps its memory)."""
         if self._memory is not None:
             self._memory.close()
         self._memories += 1
-        path = Path(self._tmp.name) / f"memory-{self._memories}.sqlite"
+        path = self.memory_file or Path(self._tmp.name) / f"memory-{self._memories}.sqlite"
         self._memory = MemoryNode(self.robot_session, ROBOT, path=path, config=learner)
         self._memory.start()
         if not wait_alive(self.client, ROBOT, "memory", STARTUP_TIMEOUT_S):

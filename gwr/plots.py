@@ -6,7 +6,8 @@ matplotlib is imported here only, with the non-interactive Agg backend.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -112,3 +113,85 @@ def _save(fig: Any, path: Path) -> Path:
     fig.savefig(path, dpi=110)
     _pyplot().close(fig)
     return path
+
+
+@dataclass(frozen=True)
+class LearnedRow:
+    """One learned object of a teaching session: its name and the colour crops it was learned from."""
+
+    label: str
+    aliases: tuple[str, ...]
+    views: int
+    crops: Sequence[np.ndarray]  # one RGB strip of crops per showing
+
+
+@dataclass(frozen=True)
+class Check:
+    """One "What is this?": what was shown, the true name, the answer (None: unknown) and the verdict."""
+
+    shown: str
+    truth: str
+    answer: str | None
+    verdict: str  # "right", "wrong" or "unknown, rightly"
+
+
+VERDICT_COLOURS = {"right": "#c8ebc8", "wrong": "#f5c2c2"}
+
+
+def plot_learned(rows: Sequence[LearnedRow], checks: Sequence[Check], path: Path, title: str) -> Path:
+    """A page a person reads: per learned object its name, size and crops; then each recognition
+    check with its verdict coloured; counts in the title."""
+    plt = _pyplot()
+    strips = [
+        np.vstack(_same_width(row.crops)) if row.crops else np.full((64, 512, 3), 255, np.uint8)
+        for row in rows
+    ]
+    heights = [max(1.0, s.shape[0] / 64) for s in strips] + [0.45 * (len(checks) + 1) + 0.3]
+    fig = plt.figure(figsize=(11, 1.3 * sum(heights[:-1]) + heights[-1] + 0.8))
+    grid = fig.add_gridspec(len(heights), 2, width_ratios=[1, 3], height_ratios=heights)
+    for i, (row, strip) in enumerate(zip(rows, strips, strict=True)):
+        name = fig.add_subplot(grid[i, 0])
+        name.axis("off")
+        also = f"\nalso: {', '.join(row.aliases)}" if row.aliases else ""
+        showings = f"{len(row.crops)} showing{'s' if len(row.crops) != 1 else ''}"
+        name.text(0, 0.5, f"{row.label}\n{row.views} views, {showings}{also}", va="center", fontsize=13)
+        picture = fig.add_subplot(grid[i, 1])
+        picture.imshow(strip)
+        picture.axis("off")
+    _checks_table(fig.add_subplot(grid[-1, :]), checks)
+    verdicts = ", ".join(f"{sum(c.verdict == v for c in checks)} {v}" for v in _verdicts(checks))
+    fig.suptitle(
+        f"{title}\n{len(rows)} objects learned from {sum(r.views for r in rows)} views; "
+        f"{len(checks)} questions: {verdicts or 'none'}",
+        fontsize=15,
+    )
+    return _save(fig, path)
+
+
+def _verdicts(checks: Sequence[Check]) -> list[str]:
+    return list(dict.fromkeys(c.verdict for c in sorted(checks, key=lambda c: c.verdict != "right")))
+
+
+def _same_width(crops: Sequence[np.ndarray]) -> list[np.ndarray]:
+    width = max(c.shape[1] for c in crops)
+    return [np.pad(c, ((0, 0), (0, width - c.shape[1]), (0, 0)), constant_values=255) for c in crops]
+
+
+def _checks_table(ax: Any, checks: Sequence[Check]) -> None:
+    ax.axis("off")
+    if not checks:
+        ax.text(0.5, 0.5, "no recognition was asked for", ha="center", fontsize=12)
+        return
+    cells = [[c.shown, c.truth, c.answer or "(doesn't know)", c.verdict] for c in checks]
+    colours = [["white"] * 3 + [VERDICT_COLOURS.get(c.verdict, "#e6e6e6")] for c in checks]
+    table = ax.table(
+        cellText=cells,
+        cellColours=colours,
+        colLabels=["shown", "it is", "the robot said", "verdict"],
+        colWidths=[0.42, 0.2, 0.2, 0.18],
+        loc="center",
+        cellLoc="left",
+    )
+    table.auto_set_font_size(False)
+    table.set_fontsize(11)
+    table.scale(1, 1.5)

@@ -77,19 +77,20 @@ def _run(args: argparse.Namespace) -> NoReturn:
 
     started = time.perf_counter()
     names = _names(args.nodes)
-    print(f"starting the robot ({', '.join(names) or 'nodes elsewhere'}):", file=sys.stderr)
-    print(f"  {'settings':<9}", end="", file=sys.stderr, flush=True)
+    # Whatever can fail at once does so before any output: a bad option is one line on stderr.
     check_service(args, names)
-    config = service_config(args)
-    config.dialogue = _dialogue_config(args)
-    print(f"checked in {time.perf_counter() - started:5.1f} s", file=sys.stderr)
     tty = sys.stdin.isatty() and sys.stdout.isatty()
     screen = ChatScreen(sys.stdout, tty, typed=_typed_so_far)
     source: UtteranceSource
     voice: Voice = screen
     if args.speech:
         source, voice = _spoken()
-    session = zenoh.open(settings_from(args).to_zenoh())
+    session = zenoh.open(settings_from(args).to_zenoh())  # a port in use fails here
+    print(f"starting the robot ({', '.join(names) or 'nodes elsewhere'}):", file=sys.stderr)
+    print(f"  {'settings':<9}", end="", file=sys.stderr, flush=True)
+    config = service_config(args)
+    config.dialogue = _dialogue_config(args)
+    print(f"read in {time.perf_counter() - started:5.1f} s", file=sys.stderr)
     closers: list[Callable[[], None]] = [session.close]
     if args.record is not None:
         from bridge.recording import SessionRecorder

@@ -36,6 +36,7 @@ def _graph(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
+    from bridge.cli import one_line
     from dialogue.checker import format_report, run_scripts
     from dialogue.script import Script, ScriptError, load_scripts
     from dialogue.simulated import simulated_world
@@ -47,7 +48,7 @@ def _check(args: argparse.Namespace) -> int:
             loaded = load_scripts(path)
         except ScriptError as exc:
             errors += 1
-            print(f"error: {exc}", file=sys.stderr)
+            print(f"error: {one_line(str(exc))}", file=sys.stderr)  # YAML errors span lines
             continue
         scripts.extend(loaded)
         print(f"{path}: {len(loaded)} dialogue(s) OK")

@@ -50,9 +50,12 @@ def settings_from(args: argparse.Namespace) -> ZenohSettings:
     )
 
 
-def add_service_arguments(parser: argparse.ArgumentParser, *, scene: bool = True) -> None:
-    """What the robot's nodes run with: the scene (not for the demo, whose plan says what is shown),
-    the memory file, the NLU backend, the features."""
+def add_service_arguments(
+    parser: argparse.ArgumentParser, *, scene: bool = True, memory: bool = True
+) -> None:
+    """What the robot's nodes run with: the scene, the memory file, the NLU backend, the features. A
+    verb whose plan says what is shown (demo, test-dialogues) or that makes its own memories
+    (test-dialogues) leaves those options out rather than ignore them."""
     if scene:
         parser.add_argument(
             "--scene", default=EMPTY_SCENE, help="camera source: synthetic:CATEGORY, pcd:PATH"
@@ -64,9 +67,10 @@ def add_service_arguments(parser: argparse.ArgumentParser, *, scene: bool = True
     parser.add_argument(
         "--camera-compressed", action="store_true", help="JPEG colour + PNG depth frames (thin links)"
     )
-    parser.add_argument(
-        "--memory", type=Path, help="perceptual memory file (default $APPRENTICE_STATE_DIR/memory.sqlite)"
-    )
+    if memory:
+        parser.add_argument(
+            "--memory", type=Path, help="perceptual memory file (default $APPRENTICE_STATE_DIR/memory.sqlite)"
+        )
     parser.add_argument("--nlu", choices=["rasa", "builtin"], default="rasa", help="NLU backend")
     parser.add_argument(
         "--features", default="default", help="feature extractor: default, random, handmade, PATH"
@@ -86,7 +90,7 @@ def service_config(args: argparse.Namespace) -> ServiceConfig:
         nlu=NLUConfig(backend=args.nlu, state_dir=state_dir()),
         features=args.features,
     )
-    if args.memory:
+    if getattr(args, "memory", None):
         config.memory = args.memory
     return config
 
@@ -111,7 +115,7 @@ def check_service(args: argparse.Namespace, names: Sequence[str]) -> None:
     unknown = [n for n in names if n not in FACTORIES]
     if unknown:
         raise CLIError(f"unknown node(s) {', '.join(unknown)}; known: {', '.join(FACTORIES)}")
-    scene, memory = getattr(args, "scene", EMPTY_SCENE), args.memory or memory_path()
+    scene, memory = getattr(args, "scene", EMPTY_SCENE), getattr(args, "memory", None) or memory_path()
     if "camera" in names:
         from vision.sources import SourceError, open_source
 

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from bridge.commands.serve import add_service_arguments, service_config
+from bridge.console import CLIError
 
 
 def register(verbs: argparse._SubParsersAction) -> None:
@@ -20,7 +21,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
     parser.add_argument("paths", nargs="+", type=Path, metavar="PATH", help="dialogue YAML files or folders")
     parser.add_argument("-k", dest="select", help="only dialogues whose name contains this text")
     parser.add_argument("--json", action="store_true", help="print one JSON object with every result")
-    add_service_arguments(parser)
+    add_service_arguments(parser, scene=False, memory=False)
     parser.set_defaults(func=_run, nlu="builtin")
 
 
@@ -40,8 +41,7 @@ def _run(args: argparse.Namespace) -> int:
     try:
         scripts = [s for f in script_files(args.paths) for s in load_scripts(f)]
     except (OSError, ScriptError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        raise CLIError(str(exc), 2) from None
     if args.select:
         scripts = [s for s in scripts if args.select.lower() in s.name.lower()]
     if not scripts:

@@ -1,0 +1,90 @@
+"""``apprentice chat`` driven through a pseudo-terminal, as a person types into it.
+
+What is checked is what the person sees: start-up progress per component, the ``you>`` prompt
+redrawn under every robot line (also one that arrives on its own), never ``you> robot>``, the ``:``
+commands, no stray progress bar, "bye" ending the chat after the goodbye, Ctrl-D and Ctrl-C leaving
+with a farewell.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+pexpect = pytest.importorskip("pexpect")
+
+pytestmark = pytest.mark.slow
+STARTUP_S = 400.0  # all nodes on 2 busy cores: 50-80 s measured, Rasa not used
+ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
+
+
+def _spawn(tmp_path: Path, *options: str) -> pexpect.spawn:
+    env = {**os.environ, "APPRENTICE_STATE_DIR": str(tmp_path / "state"), "TERM": "xterm"}
+    env.pop("CI", None)
+    child = pexpect.spawn(
+        sys.executable,
+        ["-m", "bridge.cli", "chat", "--nlu", "builtin", *options],
+        env=env,
+        encoding="utf-8",
+        timeout=60,
+        dimensions=(50, 220),
+        cwd=str(Path(__file__).resolve().parents[2]),
+    )
+    child.logfile_read = (tmp_path / "screen.txt").open("w")
+    return child
+
+
+def _screen(tmp_path: Path) -> str:
+    return ANSI.sub("", (tmp_path / "screen.txt").read_text())
+
+
+def test_a_typed_chat_as_a_person_sees_it(tmp_path: Path) -> None:
+    child = _spawn(tmp_path, "--scene", "synthetic:banana", "--answer-timeout", "3")
+    child.expect(r"ready after [\d.]+ s", timeout=STARTUP_S)
+    child.expect_exact("you> ")
+    child.sendline(":help")
+    child.expect_exact(":show SPEC")
+    child.expect_exact("you> ")
+    child.sendline(":scenes")
+    child.expect_exact("synthetic:mug")
+    child.expect_exact("you> ")
+    child.sendline(":show synthetic:no_such_thing")
+    child.expect_exact("cannot show synthetic:no_such_thing: ")
+    child.expect_exact("you> ")
+    child.sendline(":show synthetic:mug")
+    child.expect_exact("the camera now sees synthetic:mug")
+    child.expect_exact("you> ")
+    child.sendline("What is this?")
+    child.expect(r"robot> [^\r\n]+\r\n")  # the answer
+    # Unanswered (3 s), the robot speaks on its own; each of its lines is followed by the prompt.
+    # The prompt is cleared (\r, erase line), the line written, the prompt drawn again.
+    child.expect(r"you> \r\x1b\[Krobot> [^\r\n]+\r\nyou> ", timeout=120)
+    child.sendline("thanks, bye")
+    child.expect_exact("robot> Goodbye!")
+    child.expect(pexpect.EOF, timeout=10)
+    child.close()
+    screen = _screen(tmp_path)
+    for component in ("camera", "vision", "memory", "nlu", "dialogue"):
+        assert re.search(rf"  {component}\s+ready in\s+[\d.]+ s", screen), component
+    assert "you> robot>" not in screen
+    assert "Loading weights" not in screen and "it/s]" not in screen
+    assert "Traceback" not in screen
+    assert child.exitstatus == 0
+
+
+@pytest.mark.parametrize("key", ["d", "c"])
+def test_ctrl_d_and_ctrl_c_leave_at_once_with_a_farewell(tmp_path: Path, key: str) -> None:
+    child = _spawn(tmp_path, "--nodes", "camera,memory")
+    child.expect(r"ready after [\d.]+ s", timeout=STARTUP_S)
+    child.expect_exact("you> ")
+    if key == "c":
+        child.send("hel")  # Ctrl-C in the middle of a line (Ctrl-D there would delete, not quit)
+    child.sendcontrol(key)
+    child.expect_exact("robot> Goodbye!", timeout=5)
+    child.expect(pexpect.EOF, timeout=5)  # leaving takes under a second; 5 s is the margin of a busy CI
+    child.close()
+    assert "Traceback" not in _screen(tmp_path)
