@@ -1,7 +1,9 @@
 """Recording a live session: every message on the recorded keys goes, as received, into an MCAP file.
 
 The file format is vision.recording's (one channel per key expression, payload bytes exactly as
-published), so ``apprentice replay`` can publish the very same bytes again.
+published), so ``apprentice replay`` can publish the very same bytes again. The keys are the bus's
+(bridge.protocol); each JSON payload is checked by its message class before it is written, so a
+recording never holds a message the nodes would refuse.
 """
 
 from __future__ import annotations
@@ -15,32 +17,46 @@ from typing import Any
 import zenoh
 
 from bridge import protocol
-from vision.recording import FRAME_KEY, JSON_KEYS, RecordingError, SessionWriter
+from vision.recording import JSON_KEYS, RecordingError, SessionWriter
 
 log = logging.getLogger(__name__)
-RECORDED_KEYS = (FRAME_KEY, *JSON_KEYS)
+RECORDED_JSON_KEYS = (
+    protocol.SPEECH_IN,
+    protocol.SPEECH_OUT,
+    protocol.DIALOGUE_STATE,
+    protocol.VISION_OBJECTS,
+    protocol.VISION_PROGRESS,
+    protocol.ERRORS,
+)
+RECORDED_KEYS = (protocol.CAMERA_RGBD, *RECORDED_JSON_KEYS)
 
 
 class SessionRecorder:
     """Subscribes to the recorded keys of ``robot`` and streams them into ``path`` until closed."""
 
     def __init__(self, session: zenoh.Session, robot: str, path: Path, *, frames: bool = True) -> None:
-        self.writer = SessionWriter(path)
+        extra = [k for k in RECORDED_JSON_KEYS if k not in JSON_KEYS]
+        self.writer = SessionWriter(path, extra_keys=extra)
         self._lock = threading.Lock()
         self.counts: dict[str, int] = {}
-        keys = RECORDED_KEYS if frames else JSON_KEYS
+        keys = RECORDED_KEYS if frames else RECORDED_JSON_KEYS
         self._subscribers: list[Any] = [
             session.declare_subscriber(protocol.key(robot, relative), self._writer_for(relative))
             for relative in keys
         ]
 
     def _writer_for(self, relative: str) -> Any:
+        message = protocol.MESSAGES[relative][0] if relative in protocol.MESSAGES else None
+
         def write(sample: zenoh.Sample) -> None:
+            payload = sample.payload.to_bytes()
             try:
+                if message is not None:  # a frame is checked by the writer, which decodes it anyway
+                    message.parse(payload)
                 with self._lock:
-                    self.writer.write(relative, sample.payload.to_bytes(), time.time())
+                    self.writer.write(relative, payload, time.time())
                     self.counts[relative] = self.counts.get(relative, 0) + 1
-            except RecordingError as exc:  # a malformed message is not recorded, and not fatal
+            except (RecordingError, protocol.ProtocolError) as exc:  # not recorded, and not fatal
                 log.warning("not recorded: %s", exc)
 
         return write

@@ -166,3 +166,31 @@ def test_the_learner_also_refuses_features_whose_norm_overflows() -> None:
     with pytest.raises(ValueError, match="overflowing"):
         learner.learn("poison", np.full((3, 16), 3e38, np.float32))
     assert not len(learner)
+
+
+def test_the_recorder_keeps_good_messages_and_drops_bad_ones(tmp_path: Path) -> None:
+    """A recording holds only messages that parse, so a replay never publishes a refused one."""
+    import time
+
+    import zenoh
+
+    from bridge.config import ZenohSettings
+    from bridge.recording import SessionRecorder
+    from vision.recording import SessionReader
+
+    path = tmp_path / "session.mcap"
+    with zenoh.open(ZenohSettings(listen=[], robot="rec").to_zenoh()) as session:
+        recorder = SessionRecorder(session, "rec", path, frames=False)
+        key = protocol.key("rec", protocol.SPEECH_IN)
+        for payload in (
+            protocol.SpeechIn("first").encode(),
+            b'{"text": NaN}',
+            protocol.SpeechIn("last").encode(),
+        ):
+            session.put(key, payload)
+        deadline = time.monotonic() + 10
+        while recorder.counts.get(protocol.SPEECH_IN, 0) < 2 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        recorder.close()
+    said = [protocol.SpeechIn.parse(r.payload).text for r in SessionReader(path, strict=True)]
+    assert said == ["first", "last"]
