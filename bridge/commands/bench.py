@@ -12,10 +12,12 @@ from bridge.console import print_json, print_table
 
 
 def _benchmarks() -> dict[str, ModuleType]:
+    """The modules of bridge.benchmarks that define a benchmark (``NAME``); the others are helpers."""
     found = {}
     for info in sorted(pkgutil.iter_modules(benchmarks.__path__), key=lambda m: m.name):
         module = importlib.import_module(f"{benchmarks.__name__}.{info.name}")
-        found[module.NAME] = module
+        if hasattr(module, "NAME"):
+            found[module.NAME] = module
     return found
 
 
