@@ -44,6 +44,20 @@ def parse_example(line: str, intent: str) -> Example:
     return Example(text=_ANNOTATION.sub(r"\g<value>", line), intent=intent, entity=entity, annotated=line)
 
 
+def objects(example: Example) -> list[str]:
+    """Every object name marked in the example, as written."""
+    line = example.annotated or example.text
+    return [m.group("value") for m in _ANNOTATION.finditer(line) if m.group("entity") == ENTITY_NAME]
+
+
+def with_slot(example: Example, slot: str) -> str:
+    """The example's text with every marked object name replaced by ``slot`` (a grammar's label slot)."""
+    line = example.annotated or example.text
+    return _ANNOTATION.sub(
+        lambda m: f" {slot} " if m.group("entity") == ENTITY_NAME else m.group("value"), line
+    )
+
+
 def load(path: Path) -> list[Example]:
     """All examples of ``path``, in file order; raises CorpusError on anything else than Rasa NLU data."""
     try:

@@ -50,18 +50,14 @@ def _transcribe(args: argparse.Namespace) -> int:
 
 
 def _recognizer(grammar_only: bool) -> Recognizer:
-    """The open-vocabulary recogniser of a spoken conversation (or the grammar alone)."""
+    """The recogniser of a spoken conversation: the grammar with Whisper beside it (or the grammar alone)."""
     from bridge.speech.asr import SpeechRecognitionError, SpeechRecognizer
-    from bridge.speech.session import teaching_grammar
-    from bridge.speech.whisper import WhisperUnavailable
+    from bridge.speech.session import open_recognizer, teaching_grammar
 
     try:
-        if grammar_only:
-            return SpeechRecognizer(teaching_grammar())
-        from bridge.speech.open_vocabulary import OpenVocabularyRecognizer
-
-        return OpenVocabularyRecognizer(teaching_grammar())
-    except (SpeechRecognitionError, WhisperUnavailable) as exc:
+        grammar = teaching_grammar()
+        return SpeechRecognizer(grammar) if grammar_only else open_recognizer(grammar)
+    except SpeechRecognitionError as exc:
         raise CLIError(f"apprentice speech transcribe: {exc}") from None
 
 

@@ -16,13 +16,12 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
+from nlu import canonical_label, corpus
 
 log = logging.getLogger(__name__)
 
 SLOT = "<object>"
 _SLOT_A, _SLOT_AN = "<object_a>", "<object_an>"
-_ENTITY = re.compile(r"\[([^\]]+)\]\((\w+)\)")
 _NOT_WORD = re.compile(r"[^a-z' ]+")
 
 
@@ -45,31 +44,21 @@ class Grammar:
 
     @classmethod
     def from_nlu(cls, nlu_path: Path, labels: Iterable[str] = ()) -> Grammar:
-        """Every training example of a Rasa 3.x NLU file; its annotated objects join ``labels``."""
+        """Every training example of a Rasa 3.x NLU file (read by nlu.corpus, the one reader of the
+        format); its annotated objects join ``labels``."""
         try:
-            data = yaml.safe_load(Path(nlu_path).read_text(encoding="utf-8"))
-        except (OSError, yaml.YAMLError) as exc:
-            raise GrammarError(f"cannot read NLU data {nlu_path}: {exc}") from None
-        sentences: list[str] = []
-        found_labels: list[str] = []
-        for block in (data or {}).get("nlu", []) if isinstance(data, dict) else []:
-            examples = block.get("examples", "") if isinstance(block, dict) else ""
-            for line in str(examples).splitlines():
-                example = line.strip().removeprefix("- ").strip()
-                if example:
-                    found_labels.extend(
-                        m.group(1) for m in _ENTITY.finditer(example) if m.group(2) == "object"
-                    )
-                    sentences.append(
-                        _ENTITY.sub(lambda m: f" {SLOT} " if m.group(2) == "object" else m.group(1), example)
-                    )
+            examples = corpus.load(Path(nlu_path))
+        except corpus.CorpusError as exc:
+            raise GrammarError(f"cannot read NLU data: {exc}") from None
+        sentences = [corpus.with_slot(ex, SLOT) for ex in examples]
+        found_labels = [name for ex in examples for name in corpus.objects(ex)]
         return cls.build(sentences, [*found_labels, *labels])
 
     @classmethod
     def build(cls, sentences: Iterable[str], labels: Iterable[str]) -> Grammar:
         """Normalised, deduplicated sentences and labels (order kept, so the grammar is reproducible)."""
         norm_sentences = _unique(_normalise_with_slot(s) for s in sentences)
-        norm_labels = _unique(normalise(label.replace("_", " ")) for label in labels)
+        norm_labels = _unique(normalise(canonical_label(label) or "") for label in labels)
         if not norm_sentences:
             raise GrammarError("the grammar has no sentences")
         if not norm_labels and any(SLOT in s for s in norm_sentences):

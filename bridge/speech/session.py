@@ -1,30 +1,33 @@
 """A spoken conversation for ``chat --speech``: the microphone through VAD and ASR in, espeak-ng out.
 
 The grammar covers the NLU training sentences with every object name of the corpus, so the
-recogniser hears the words a teaching conversation uses; the transcript's confidence reaches the
-dialogue (``speech/in`` ``source="asr"``), which asks to repeat when it is low.
+recogniser hears the words a teaching conversation uses; names outside it and out-of-grammar speech
+go to Whisper (bridge.speech.open_vocabulary). The transcript's confidence reaches the dialogue
+(``speech/in`` ``source="asr"``), which asks to repeat when it is low, whichever engine heard it.
 """
 
 from __future__ import annotations
 
+import logging
 import sys
 from collections.abc import Iterator
 from pathlib import Path
 
 from bridge.nodes.io import Heard
 from bridge.paths import CORPORA
-from bridge.speech.asr import SpeechRecognizer, transcripts
+from bridge.speech.asr import Recognizer, SpeechRecognizer, transcripts
 from bridge.speech.audio import AudioSource
 from bridge.speech.grammar import Grammar
 from bridge.speech.tts import EspeakSpeaker
 
 NLU_DATA = CORPORA / "nlu" / "nlu.yml"
+log = logging.getLogger(__name__)
 
 
 class SpokenInput:
     """Utterances heard on an audio source (a microphone, or a WAV file in tests)."""
 
-    def __init__(self, source: AudioSource, recognizer: SpeechRecognizer) -> None:
+    def __init__(self, source: AudioSource, recognizer: Recognizer) -> None:
         self.source = source
         self.recognizer = recognizer
 
@@ -56,4 +59,16 @@ def spoken_conversation() -> tuple[SpokenInput, SpokenVoice]:
     from bridge.speech.microphone import MicrophoneSource
 
     print("building the speech recogniser's grammar ...", file=sys.stderr)
-    return SpokenInput(MicrophoneSource(), SpeechRecognizer(teaching_grammar())), SpokenVoice()
+    return SpokenInput(MicrophoneSource(), open_recognizer(teaching_grammar())), SpokenVoice()
+
+
+def open_recognizer(grammar: Grammar) -> Recognizer:
+    """The grammar with Whisper beside it; the grammar alone (one warning) if Whisper cannot load."""
+    from bridge.speech.open_vocabulary import OpenVocabularyRecognizer
+    from bridge.speech.whisper import WhisperUnavailable
+
+    try:
+        return OpenVocabularyRecognizer(grammar)
+    except WhisperUnavailable as exc:
+        log.warning("no open-vocabulary speech (%s): new names cannot be heard, only the grammar's", exc)
+        return SpeechRecognizer(grammar)
