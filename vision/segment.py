@@ -34,6 +34,7 @@ from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
 from vision.frame import RGBDFrame
+from vision.normals import surface_normals
 
 log = logging.getLogger(__name__)
 
@@ -94,6 +95,19 @@ class SegmentConfig:
     mask_radius: float = 0.012  # full-res pixel joins a cluster within this of one of its voxels
     morphology: int = 2  # closing radius of the masks, pixels (then holes are filled: a plate's inside)
     border_px: int = 2
+    # Splitting a cluster into the objects that touch, stand on or hide each other (docs/VISION.md):
+    # cut where neighbouring pixels jump in depth or meet at a concave crease, then connected components.
+    split: bool = True
+    split_stride: int = 2  # pixel stride of the edge image (at fx = reference_fx)
+    split_smooth: int = 5  # box filter (strided pixels) of the points the normals come from
+    depth_jump: float = 0.012  # a step of more than this + depth_jump_z * z^2 (metres) between neighbours
+    depth_jump_z: float = 0.01
+    concavity: float = 0.1  # cut when (n_a - n_b) . (p_a - p_b) / |p_a - p_b| < -concavity
+    min_part_pixels: int = 60  # strided pixels a split part needs to stand alone (else it joins a neighbour)
+    part_ground: float = 0.02  # a part whose lowest voxel is this close to the table stands on it
+    part_small_voxels: int = 60  # a part off the table smaller than this and ...
+    part_inner_share: float = 0.5  # a container's inner wall is smaller than the container's outside
+    part_small_share: float = 0.15  # ... than this share of its neighbour is a piece of it (cap, handle)
 
 
 @dataclass
@@ -226,6 +240,10 @@ def _segment(frame: RGBDFrame, config: SegmentConfig) -> SegmentResult:
     timer.lap("hull_prism")
     result.candidates = _clusters(scene, result, inside[above], normal, offset, config)
     timer.lap("cluster")
+    if config.split:
+        table = (normal, offset)
+        result.candidates = [p for cand in result.candidates for p in _split(scene, cand, table, config)]
+        timer.lap("split")
     if not result.candidates:
         result.status, result.message = SegmentStatus.NO_OBJECTS, "a plane, but nothing on it"
     return _finish(result, timer)
@@ -398,6 +416,263 @@ def _clusters(
             )
         )
     return candidates
+
+
+def _split(
+    scene: _Scene, cand: Candidate, table: tuple[FloatArray, float], config: SegmentConfig
+) -> list[Candidate]:
+    """The parts of a cluster separated by depth jumps and concave creases (LCCP's convexity criterion).
+
+    Works on the cluster's own pixels at a stride: normals from its smoothed points (so neither table nor
+    background bend them), then an edge between 4-neighbours is cut when their 3-D step exceeds the
+    depth-jump threshold (one object in front of another) or when their normals turn inwards, i.e.
+    (n_a − n_b)·(p_a − p_b)/|p_a − p_b| < −concavity (a box on a box, two cylinders side by side).
+    Pixels at a cut are set aside, the rest labelled in connected components; parts smaller than
+    ``min_part_pixels`` and the set-aside pixels join the nearest large part. Parts that are pieces of
+    one object are then joined again (:func:`_rejoin`): a container's inside, a cap, a handle.
+    """
+    if not cand.usable or len(cand.points) < 2 * config.min_cluster_size:
+        return [cand]
+    frame = scene.frame
+    s = max(1, round(config.split_stride * frame.intrinsics.fx / config.reference_fx))
+    x0, y0, x1, y1 = cand.bbox
+    pts, ok = scene.window(cand.bbox, s)
+    inside = ok & cand.mask[y0:y1:s, x0:x1:s]
+    pts = np.where(inside[..., None], pts, np.nan).astype(np.float32)
+    cut = _cut_pixels(pts, inside, config)
+    labels, n = ndimage.label(inside & ~cut)
+    if n < 2:
+        return [cand]
+    sizes = np.bincount(labels.ravel())[1:]
+    big = np.nonzero(sizes >= config.min_part_pixels)[0] + 1
+    if len(big) < 2:
+        return [cand]
+    keep = np.isin(labels, big)
+    # Every pixel of the window takes its nearest kept part: the cut pixels, small parts, and the
+    # full-resolution pixels and voxels that fall between strided samples.
+    _, (iy, ix) = ndimage.distance_transform_edt(~keep, return_indices=True)
+    nearest = labels[iy, ix]
+    nearest, big = _rejoin(frame, cand, nearest, big, pts, inside, (x0, y0, s), table, config)
+    if len(big) < 2:
+        return [cand]
+    return _parts(frame, cand, nearest, big, (x0, y0, s), config)
+
+
+def _project_to_grid(
+    frame: RGBDFrame, points: FloatArray, shape: tuple[int, int], origin: tuple[int, int, int]
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """Row and column of each 3-D point in a strided window starting at pixel (x0, y0), clipped."""
+    x0, y0, s = origin
+    k = frame.intrinsics
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = np.rint((k.fx * points[:, 0] / points[:, 2] + k.cx - x0) / s)
+        v = np.rint((k.fy * points[:, 1] / points[:, 2] + k.cy - y0) / s)
+    u, v = np.nan_to_num(u), np.nan_to_num(v)
+    return np.clip(v, 0, shape[0] - 1).astype(np.int64), np.clip(u, 0, shape[1] - 1).astype(np.int64)
+
+
+def _rejoin(
+    frame: RGBDFrame,
+    cand: Candidate,
+    nearest: npt.NDArray[np.int32],
+    parts: npt.NDArray[np.int64],
+    pts: FloatArray,
+    inside: BoolArray,
+    origin: tuple[int, int, int],
+    table: tuple[FloatArray, float],
+    config: SegmentConfig,
+) -> tuple[npt.NDArray[np.int32], npt.NDArray[np.int64]]:
+    """Join parts that belong to one object, smallest first, until none qualifies.
+
+    A part P joins a neighbour Q when
+    (a) P lies behind Q across their boundary and its centre stands over Q's footprint (the inside of
+        a bowl seen over its front rim: an object hidden behind another stands beside it);
+    (b) P does not reach down to the table and is small, absolutely and next to Q (a cap, a handle);
+    (c) P does not reach the table, is not behind Q, is less than half Q's size and reaches down lower
+        than Q's top (a mug's inner wall).
+    A box standing on a box is none of these: it is not behind the box it stands on, it starts at
+    that box's top, and it is not small.
+    """
+    normal, offset = table
+    rows, cols = _project_to_grid(frame, cand.points, nearest.shape, origin)
+    voxel_part = nearest[rows, cols]
+    height = cand.points @ normal + np.float32(offset)
+    basis = _plane_basis(normal)
+    uv = cand.points @ basis.T
+    labels = {int(p): int(p) for p in parts}
+
+    def root(p: int) -> int:
+        while labels[p] != p:
+            p = labels[p]
+        return p
+
+    def lookup() -> npt.NDArray[np.int64]:
+        lut = np.arange(int(parts.max()) + 1, dtype=np.int64)
+        for p in labels:
+            lut[p] = root(p)
+        return lut
+
+    changed = True
+    while changed and len({root(p) for p in labels}) > 1:
+        changed = False
+        lut = lookup()
+        merged, grid = lut[voxel_part], lut[nearest]
+        contact = _boundaries(grid, pts, inside)
+        ids = sorted({root(p) for p in labels}, key=lambda p: int((merged == p).sum()))
+        for p in ids:
+            into = _absorber(p, merged, height, uv, contact, config)
+            if into is not None:
+                labels[p] = into
+                changed = True
+                break
+    out = lookup()[nearest].astype(np.int32)
+    return out, np.array(sorted({root(p) for p in labels}), np.int64)
+
+
+def _boundaries(
+    grid: npt.NDArray[np.int64], pts: FloatArray, inside: BoolArray
+) -> dict[tuple[int, int], tuple[int, float]]:
+    """Per ordered pair of touching parts (a, b): boundary length and mean depth of a minus that of b."""
+    out: dict[tuple[int, int], list[float]] = {}
+    for axis in (0, 1):
+        a = [slice(None), slice(None)]
+        b = [slice(None), slice(None)]
+        a[axis], b[axis] = slice(None, -1), slice(1, None)
+        la, lb = grid[tuple(a)], grid[tuple(b)]
+        za, zb = pts[tuple(a)][..., 2], pts[tuple(b)][..., 2]
+        both = (la != lb) & inside[tuple(a)] & inside[tuple(b)]
+        for p, q, dz in zip(la[both].tolist(), lb[both].tolist(), (za - zb)[both].tolist(), strict=True):
+            for key, d in (((p, q), dz), ((q, p), -dz)):
+                entry = out.setdefault(key, [0.0, 0.0])
+                entry[0] += 1.0
+                entry[1] += d
+    return {k: (int(n), total / n) for k, (n, total) in out.items()}
+
+
+def _absorber(
+    p: int,
+    merged: npt.NDArray[np.int64],
+    height: FloatArray,
+    uv: FloatArray,
+    contact: dict[tuple[int, int], tuple[int, float]],
+    config: SegmentConfig,
+) -> int | None:
+    """The neighbour part p belongs to (see :func:`_rejoin`), or None when p is an object of its own."""
+    own = merged == p
+    if not own.any():
+        return None
+    neighbours = sorted(((n, q) for (a, q), (n, _) in contact.items() if a == p), reverse=True)
+    grounded = float(height[own].min()) <= config.part_ground
+    for _, q in neighbours:
+        other = merged == q
+        if not other.any():
+            continue
+        behind = contact[(p, q)][1] > config.depth_jump / 2
+        if behind and _over_footprint(uv[own].mean(axis=0), uv[other]):
+            return q
+        inner = own.sum() < config.part_inner_share * other.sum()
+        if (
+            inner
+            and not grounded
+            and not behind
+            and height[own].min() < height[other].max() - config.part_ground
+        ):
+            return q  # reaches down inside q: the inner wall of a container; a box on a box sits on q
+        small = own.sum() < config.part_small_voxels and own.sum() < config.part_small_share * other.sum()
+        if not grounded and small:
+            return q
+    return None
+
+
+def _over_footprint(centre: FloatArray, footprint: FloatArray) -> bool:
+    """Whether a table-plane point lies inside the 2-D convex hull of other table-plane points."""
+    if len(footprint) < 4:
+        return False
+    try:
+        hull = ConvexHull(footprint.astype(np.float64))
+    except QhullError:
+        return False
+    return bool(hull_distance(centre[None, :].astype(np.float64), hull)[0] <= 0.0)
+
+
+def _cut_pixels(pts: FloatArray, inside: BoolArray, config: SegmentConfig) -> BoolArray:
+    """Pixels with at least one cut edge to a 4-neighbour (depth jump or concave crease)."""
+    normals = surface_normals(pts, config.split_smooth, 1)
+    cut = np.zeros(inside.shape, bool)
+    for axis in (0, 1):
+        a = [slice(None), slice(None)]
+        b = [slice(None), slice(None)]
+        a[axis], b[axis] = slice(None, -1), slice(1, None)
+        pa, pb, na, nb = pts[tuple(a)], pts[tuple(b)], normals[tuple(a)], normals[tuple(b)]
+        diff = pa - pb
+        dist = np.linalg.norm(diff, axis=-1)
+        z = np.fmin(pa[..., 2], pb[..., 2])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            jump = dist > config.depth_jump + config.depth_jump_z * z * z
+            concave = np.sum((na - nb) * diff, axis=-1) / dist < -config.concavity
+        edge = (jump | concave) & inside[tuple(a)] & inside[tuple(b)]
+        cut[tuple(a)] |= edge
+        cut[tuple(b)] |= edge
+    return cut
+
+
+def _parts(
+    frame: RGBDFrame,
+    cand: Candidate,
+    nearest: npt.NDArray[np.int32],
+    parts: npt.NDArray[np.int64],
+    origin: tuple[int, int, int],
+    config: SegmentConfig,
+) -> list[Candidate]:
+    """One candidate per part: its full-resolution pixels, voxels and arm points, flags recomputed."""
+    x0, y0, s = origin
+    gh, gw = nearest.shape
+    k = frame.intrinsics
+
+    def part_of(points: FloatArray) -> npt.NDArray[np.int32]:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = np.rint((k.fx * points[:, 0] / points[:, 2] + k.cx - x0) / s).astype(np.int64)
+            v = np.rint((k.fy * points[:, 1] / points[:, 2] + k.cy - y0) / s).astype(np.int64)
+        return nearest[np.clip(v, 0, gh - 1), np.clip(u, 0, gw - 1)]
+
+    rows = np.clip(np.rint((np.arange(y0, cand.bbox[3]) - y0) / s).astype(np.int64), 0, gh - 1)
+    cols = np.clip(np.rint((np.arange(x0, cand.bbox[2]) - x0) / s).astype(np.int64), 0, gw - 1)
+    local = nearest[rows[:, None], cols[None, :]]
+    voxel_part, out_part = part_of(cand.points), part_of(cand.outside_points)
+    h, w = frame.shape
+    out = []
+    for label in parts:
+        mask = np.zeros_like(cand.mask)
+        mask[y0 : cand.bbox[3], x0 : cand.bbox[2]] = cand.mask[y0 : cand.bbox[3], x0 : cand.bbox[2]] & (
+            local == label
+        )
+        own = voxel_part == label
+        if not mask.any() or not own.any():
+            continue
+        flags = set(cand.flags) - {Flag.TOUCHES_BORDER, Flag.REACHES_OUTSIDE, Flag.TOO_SMALL}
+        if int(own.sum()) < config.min_cluster_size:
+            flags.add(Flag.TOO_SMALL)
+        if int((out_part == label).sum()) >= config.reach_min_points:
+            flags.add(Flag.REACHES_OUTSIDE)
+        bbox = _bbox(mask)
+        b = config.border_px
+        if Flag.TOUCHES_BORDER in cand.flags and (
+            bbox[0] <= b or bbox[1] <= b or bbox[2] >= w - b or bbox[3] >= h - b
+        ):
+            flags.add(Flag.TOUCHES_BORDER)
+        centroid = cand.points[own].mean(axis=0)
+        out.append(
+            Candidate(
+                cand.points[own],
+                cand.colors[own],
+                mask,
+                bbox,
+                (float(centroid[0]), float(centroid[1]), float(centroid[2])),
+                frozenset(flags),
+                cand.outside_points[out_part == label],
+            )
+        )
+    return out or [cand]
 
 
 def noise_floor(z: FloatArray, base: float, sigmas: float, config: SegmentConfig) -> FloatArray:

@@ -30,6 +30,13 @@ def register(verbs: argparse._SubParsersAction) -> None:
     seg = sub.add_parser("segment", help="plane and object candidates of each frame")
     seg.add_argument("files", nargs="+", metavar="FILE", help=".pcd path or source spec")
     seg.add_argument("--json", action="store_true", help="print one JSON object")
+    seg.add_argument(
+        "--masks",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write one label PNG per frame into DIR (0 = background, k = object k of the JSON)",
+    )
     seg.set_defaults(func=_segment)
     track = sub.add_parser("track", help="track objects over the frames, in order")
     track.add_argument("files", nargs="+", metavar="FILE", help=".pcd path or source spec")
@@ -65,11 +72,12 @@ def _segment(args: argparse.Namespace) -> int:
     from vision.segment import segment
 
     entries: list[dict[str, Any]] = []
-    for spec, frame, error in _frames(args.files):
+    for index, (spec, frame, error) in enumerate(_frames(args.files)):
         if frame is None:
             entries.append({"file": spec, "status": "error", "message": error})
             continue
         result = segment(frame)
+        virtual = bool(frame.metadata.get("virtual_pixels"))
         plane = None
         if result.plane is not None:
             plane = {
@@ -78,7 +86,7 @@ def _segment(args: argparse.Namespace) -> int:
             }
         objects = [
             {
-                "bbox": list(c.bbox),
+                "bbox": None if virtual else list(c.bbox),
                 "centroid": [round(v, 4) for v in c.centroid],
                 "point_count": c.point_count,
                 "flags": sorted(f.value for f in c.flags),
@@ -87,19 +95,38 @@ def _segment(args: argparse.Namespace) -> int:
             if c.usable
         ]
         small = sum(1 for c in result.candidates if not c.usable)
-        entries.append(
-            {
-                "file": spec,
-                "frame_id": frame.frame_id,
-                "status": result.status.value,
-                "message": result.message,
-                "notes": result.notes,
-                "plane": plane,
-                "objects": objects,
-                "rejected_small_or_large": small,
-            }
-        )
+        notes = [str(n) for n in frame.metadata.get("notes", [])] + result.notes  # type: ignore[attr-defined]
+        if virtual:
+            notes.append("no camera intrinsics for an unorganised cloud: bbox is null")
+        entry: dict[str, Any] = {
+            "file": spec,
+            "frame_id": frame.frame_id,
+            "status": result.status.value,
+            "message": result.message,
+            "notes": notes,
+            "plane": plane,
+            "objects": objects,
+            "rejected_small_or_large": small,
+        }
+        if args.masks is not None:
+            entry["masks"] = str(_write_masks(args.masks, index, frame, result))
+        entries.append(entry)
     return _report(entries, args.json)
+
+
+def _write_masks(folder: Path, index: int, frame: RGBDFrame, result: Any) -> Path:
+    """A label PNG (uint8, or 16-bit past 255 objects) of the frame: k = the k-th reported object."""
+    import numpy as np
+    from PIL import Image
+
+    from vision.scoring import label_image
+
+    labels = label_image([c.mask for c in result.candidates if c.usable], frame.shape)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{index:04d}-{frame.frame_id}.png"
+    dtype = np.uint8 if labels.max() < 256 else np.uint16
+    Image.fromarray(labels.astype(dtype)).save(path)
+    return path
 
 
 def _report(entries: list[dict[str, Any]], as_json: bool) -> int:
