@@ -1,7 +1,8 @@
 """The node runtime: one Zenoh session per process, nodes declared on it, handlers on worker threads.
 
-A node's lifecycle is ``start()`` (declare its liveliness token, then ``setup()`` declares its
-subscribers, queryables and publishers) and ``close()`` (undeclare everything, join workers).
+A node's lifecycle is ``start()`` (``setup()`` declares its subscribers, queryables and
+publishers, then the liveliness token goes last, so a node seen alive can serve) and ``close()``
+(undeclare everything, join workers).
 Handlers never run on Zenoh's own threads: each subscription and queryable feeds a channel that a
 worker thread drains, so a slow handler only delays its own key. Every payload goes through the
 validation of bridge.protocol inside ``_guard``: a malformed message is answered with an error
