@@ -54,8 +54,6 @@ def opened_view(args: argparse.Namespace) -> Iterator[View | None]:
     if not args.view and args.save is None:
         yield None
         return
-    if args.view_rate <= 0:
-        raise ValueError("--view-rate must be positive")
     server = ViewerServer(args.view_address, args.view_port) if args.view else None
     try:
         stream = open_stream(server, args.save)

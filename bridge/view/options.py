@@ -25,6 +25,16 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument("--view-port", type=int, default=0, help="web viewer port (default: a free one)")
     group.add_argument(
-        "--view-rate", type=float, default=DEFAULT_RATE_HZ, metavar="HZ", help="frames drawn per second"
+        "--view-rate", type=_positive, default=DEFAULT_RATE_HZ, metavar="HZ", help="frames drawn per second"
     )
     group.add_argument("--save", type=Path, metavar="FILE.rrd", help="write the view to a Rerun recording")
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return value

@@ -124,7 +124,8 @@ class SceneLogger:
         self._turn = 0
         self._drawn_at = -math.inf  # camera stamp of the last frame drawn
         self._depth_at = -math.inf  # and of the last depth image
-        self._report_seen = -math.inf  # monotonic time of the last vision report
+        self._bare: float | None = None  # stamp of a frame drawn without vision's report
+        self._report_seen = time.monotonic()  # of the last vision report (or the start: vision may come)
         self._pinhole: tuple[float, ...] | None = None
         self._collecting = False
         stream.log("world", rr.ViewCoordinates.RDF, static=True)
@@ -140,17 +141,20 @@ class SceneLogger:
             self._frames.append((stamp, payload))
             if time.monotonic() - self._report_seen > VISION_QUIET_S and self._due(stamp):
                 self._draw_frame(protocol.parse_frame(payload))
+                self._bare = stamp
 
     def objects(self, report: VisionObjects) -> None:
         with self._lock:
             self._reports.append(report)
             self._report_seen = time.monotonic()
-            if not self._due(report.stamp):
-                return
-            frame = self._frame_at(report.stamp)
-            if frame is not None:
-                self._draw_frame(frame)
-            self._draw_objects(report, frame)
+            if report.stamp == self._bare:  # its frame was drawn alone: vision is back, draw its objects
+                self._draw_objects(report, self._frame_at(report.stamp))
+            elif self._due(report.stamp):
+                frame = self._frame_at(report.stamp)
+                if frame is not None:
+                    self._draw_frame(frame)
+                self._draw_objects(report, frame)
+            self._bare = None
 
     def _due(self, stamp: float) -> bool:
         """At most ``max_hz`` frames per second of camera time; a stamp going back (a new replay) is due."""

@@ -1,0 +1,170 @@
+"""The Rerun view: what the scene logger draws, read back from the .rrd it saves with the SDK."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import psutil
+import pytest
+import rerun as rr
+from rerun.chunk import RrdReader
+
+from bridge import protocol
+from bridge.view.scene import SceneLogger, ViewConfig, track_color
+from bridge.view.server import ViewerServer
+from vision.frame import encode_frame
+from vision.pipeline import VisionPipeline
+from vision.recording import SessionWriter
+from vision.synthetic import render_showing
+
+GREETING = "Hello! Show me an object and ask me what it is, or tell me its name."
+FRAMES = 6
+
+
+def rows(path: Path) -> Counter[str]:
+    """Rows logged per entity path in an .rrd file."""
+    counts: Counter[str] = Counter()
+    for chunk in RrdReader(path).stream():
+        counts[chunk.entity_path] += chunk.num_rows
+    return counts
+
+
+def timelines(path: Path, entity: str) -> set[str]:
+    return {t for c in RrdReader(path).stream() if c.entity_path == entity for t in c.timeline_names}
+
+
+def colours(path: Path, entity: str) -> set[tuple[int, int, int]]:
+    """The distinct RGB colours of an entity's points (packed 0xRRGGBBAA in the colour column)."""
+    found: set[tuple[int, int, int]] = set()
+    for chunk in RrdReader(path).stream():
+        if chunk.entity_path != entity:
+            continue
+        batch = chunk.to_record_batch()
+        column = next(name for name in batch.schema.names if name.endswith("colors"))
+        for packed in batch.column(column).to_pylist():
+            for value in packed or []:
+                found.add(((value >> 24) & 255, (value >> 16) & 255, (value >> 8) & 255))
+    return found
+
+
+def write_session(path: Path, frames: int = FRAMES) -> None:
+    """A short session: a mug on the table, the user greets and asks what the robot knows."""
+    shown = render_showing("mug", 1, 1, n_frames=frames)
+    with SessionWriter(path) as writer:
+        t = 100.0
+        for frame in shown:
+            frame.stamp = t
+            writer.write_frame(frame, t)
+            t += 0.25
+        writer.write_json("speech/in", {"text": "hello", "source": "typed", "stamp": t}, t)
+        writer.write_json("speech/out", {"text": GREETING, "stamp": t + 0.1}, t + 0.1)
+        writer.write_json(
+            "speech/in", {"text": "what do you know?", "source": "typed", "stamp": t + 1}, t + 1
+        )
+        writer.write_json("speech/out", {"text": "I know nothing yet.", "stamp": t + 1.1}, t + 1.1)
+
+
+def saved_scene(path: Path, config: ViewConfig) -> SceneLogger:
+    stream = rr.RecordingStream("apprentice-test")
+    stream.set_sinks(rr.FileSink(str(path)))
+    return SceneLogger(stream, config)
+
+
+def test_frames_are_drawn_at_a_bounded_rate_with_segments_coloured_by_track(tmp_path: Path) -> None:
+    """30 frames at 30 Hz of camera time drawn at most 5 times a second: 5 of them; each drawn frame
+    has its 2-D boxes and 3-D points, the object's points in its track's colour, the plane grey."""
+    pipeline = VisionPipeline()
+    shown = render_showing("mug", 1, 1, n_frames=30)
+    for i, frame in enumerate(shown):
+        frame.stamp = 1000.0 + i / 30.0
+    reports = [protocol.VisionObjects.from_result(pipeline.process(f), f.frame_id) for f in shown]
+    path = tmp_path / "scene.rrd"
+    scene = saved_scene(path, ViewConfig(max_hz=5.0))
+    drawn: list[protocol.VisionObjects] = []
+    for frame, report in zip(shown, reports, strict=True):  # as fast as vision would report them
+        before = scene.frames_drawn
+        scene.frame(encode_frame(frame))
+        scene.objects(report)
+        drawn += [report] if scene.frames_drawn > before else []
+    tracks = {o.track_id for r in drawn for o in r.objects if o.track_id is not None and o.points}
+    scene.stream.flush()
+    scene.stream.disconnect()
+    counts = rows(path)
+    assert scene.frames_drawn == 5
+    assert counts["/world/camera/color"] == 5 and counts["/world/camera/objects"] == 5
+    assert counts["/world/segments"] == 5 and counts["/world/plane"] == 5
+    assert counts["/world/camera/depth"] == 1  # depth at most once a second of camera time
+    assert tracks, "vision found no object on the synthetic mug"
+    assert (
+        {track_color(t) for t in tracks}
+        <= colours(path, "/world/segments")
+        <= {track_color(o.track_id) for r in drawn for o in r.objects}
+    )
+    assert colours(path, "/world/plane") == {(150, 150, 150)}
+    assert "camera" in timelines(path, "/world/camera/color")
+
+
+def test_dialogue_recognition_and_memory_are_logged_on_the_turn_timeline(tmp_path: Path) -> None:
+    path = tmp_path / "talk.rrd"
+    scene = saved_scene(path, ViewConfig())
+    scene.heard(protocol.SpeechIn("What is this?", stamp=1.0))
+    scene.state(protocol.DialogueState("recognising", "idle", "recognize", stamp=1.1))
+    ranking = (protocol.Candidate("mug", 0.4, 0.8), protocol.Candidate("laundry detergent", 0.9, 1.6))
+    answer = protocol.RecognizeReply("mug", "mug", True, 0.8, 0.4, ranking)
+    recognized = protocol.Recognized(answer, 1.1, 1.2)
+    assert protocol.Recognized.parse(recognized.encode()) == recognized  # the new topic round-trips
+    scene.recognized(recognized)
+    scene.said(protocol.SpeechOut("It's a mug.", 1.3))
+    scene.labels(protocol.LabelsReply((protocol.LabelInfo("mug", (), 14, 30, 1),)))
+    scene.stream.flush()
+    scene.stream.disconnect()
+    counts = rows(path)
+    assert counts["/dialogue/transcript"] == 2 and counts["/dialogue/state"] == 1
+    assert counts["/recognition/answer"] == 1 and counts["/recognition/threshold"] == 1
+    assert counts["/recognition/scores/mug"] == 1 and counts["/recognition/scores/laundry\\ detergent"] == 1
+    assert counts["/memory/nodes/mug"] == 1 and counts["/memory/showings/mug"] == 1
+    assert {"camera", "turn"} <= timelines(path, "/dialogue/transcript")
+
+
+def test_a_replay_saved_with_save_holds_the_sessions_entities(tmp_path: Path) -> None:
+    """``apprentice replay --save``: the replayed session's frames, vision reports and both sides of
+    the conversation end up in the .rrd, every frame drawn at a rate above the recording's."""
+    recording, saved = tmp_path / "session.mcap", tmp_path / "session.rrd"
+    write_session(recording)
+    command = [sys.executable, "-m", "bridge.cli", "replay", str(recording), "--features", "handmade"]
+    command += ["--save", str(saved), "--view-rate", "100"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    counts = rows(saved)
+    assert counts["/world/camera/objects"] == FRAMES  # one vision report per replayed frame
+    assert counts["/world/camera/color"] >= FRAMES
+    assert counts["/dialogue/transcript"] == 4  # two user lines, two robot answers
+    assert counts["/world/camera"] == 1  # the pinhole
+    assert np.all([counts[e] > 0 for e in ("/world/segments", "/world/plane", "/world/objects")])
+
+
+@pytest.mark.parametrize("rate", ["0", "-1", "fast"])
+def test_a_bad_view_rate_is_a_usage_error(rate: str) -> None:
+    command = [sys.executable, "-m", "bridge.cli", "view", "--view-rate", rate]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert "--view-rate" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_the_viewer_listens_on_loopback_only() -> None:
+    """Rerun's own servers listen on every interface; ours only where --view-address says."""
+    server = ViewerServer()
+    try:
+        listening = [
+            c.laddr for c in psutil.Process(server.pid).net_connections("tcp") if c.status == "LISTEN"
+        ]
+        assert sorted(a.port for a in listening) == sorted([server.grpc_port, server.web_port])
+        assert {a.ip for a in listening} == {"127.0.0.1"}
+        assert server.url.startswith(f"http://127.0.0.1:{server.web_port}/?url=")
+    finally:
+        server.close()
+    assert not psutil.pid_exists(server.pid) or psutil.Process(server.pid).status() == psutil.STATUS_ZOMBIE
