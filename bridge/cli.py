@@ -54,7 +54,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     # transformers draws a tqdm "Loading weights" bar when the word-embedding model loads, in the
     # middle of a chat; the variable is read when huggingface_hub is imported, so it is set first.
     os.environ.setdefault("HF_HUB_DISABLE_PROGRESS_BARS", "1")
-    args = build_parser().parse_args(argv)
+    try:
+        parser = build_parser()
+    except Exception as error:  # a verb's module that fails to import: still one line
+        print(f"apprentice: {describe(error)}", file=sys.stderr)
+        return EXIT_ERROR
+    args = parser.parse_args(argv)
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     try:

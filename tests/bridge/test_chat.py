@@ -63,7 +63,7 @@ def test_a_typed_chat_as_a_person_sees_it(tmp_path: Path) -> None:
     # Unanswered (3 s), the robot speaks on its own; each of its lines is followed by the prompt.
     # The prompt is cleared (\r, erase line), the line written, the prompt drawn again.
     child.expect(r"you> \r\x1b\[Krobot> [^\r\n]+\r\nyou> ", timeout=120)
-    child.sendline("thanks, bye")
+    child.sendline("bye")
     child.expect_exact("robot> Goodbye!")
     child.expect(pexpect.EOF, timeout=10)
     child.close()
