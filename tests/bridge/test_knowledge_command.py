@@ -73,3 +73,14 @@ def test_merge_says_what_was_merged(tmp_path: Path, capsys: pytest.CaptureFixtur
     out = capsys.readouterr().out.strip()
     assert out.startswith("merged 'cup' into 'mug': 40 views from 2 showing(s) moved;"), out
     assert "'mug' now has 80 views from 4 showing(s), also named cup" in out
+
+
+def test_the_default_memory_is_in_the_state_directory(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("APPRENTICE_STATE_DIR", str(tmp_path / "state"))
+    monkeypatch.chdir(tmp_path)  # not .state/ under the working directory
+    _fill(tmp_path / "state" / "memory.sqlite", ["mug"])
+    listing = _run(capsys, "list")
+    assert listing["memory"] == str(tmp_path / "state" / "memory.sqlite")
+    assert [item["label"] for item in listing["labels"]] == ["mug"]
