@@ -1,15 +1,14 @@
 """A `rasa run --enable-api` subprocess on loopback: started, awaited, watched and stopped by us.
 
 The server is ours alone: it listens on 127.0.0.1 at a free port, in its own process group (so
-stopping it also stops any worker it forked), and a finaliser stops it if its owner forgets to.
+stopping it also stops any worker it forked), it dies with this process even on ``kill -9`` (see
+:meth:`RasaEnv.spawn`), and a finaliser stops it if its owner forgets to.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import os
-import signal
 import socket
 import subprocess
 import time
@@ -19,12 +18,12 @@ import weakref
 from pathlib import Path
 from typing import Any
 
-from nlu.rasa_env import RasaEnv, RasaUnavailable
+from nlu.rasa_env import RasaEnv, RasaUnavailable, stop
 
 log = logging.getLogger(__name__)
 HOST = "127.0.0.1"
 _POLL_S = 0.25
-_STOP_GRACE_S = 3.0  # an NLU server holds nothing worth a long graceful shutdown
+_STOP_GRACE_S = 0.5  # an NLU server holds nothing worth a long graceful shutdown (the service has 2 s)
 
 
 class ServerDied(ConnectionError):
@@ -67,11 +66,8 @@ class RasaServer:
             "--interface", HOST, "--port", str(self.port),
         ]  # fmt: skip
         with self.log_file.open("ab") as out:
-            self.process = subprocess.Popen(
-                command, cwd=self.env.work_dir, env=self.env.environ(), stdout=out, stderr=subprocess.STDOUT,
-                stdin=subprocess.DEVNULL, start_new_session=True,
-            )  # fmt: skip
-        self._finalizer = weakref.finalize(self, _terminate, self.process)
+            self.process = self.env.spawn(command, out)
+        self._finalizer = weakref.finalize(self, stop, self.process, _STOP_GRACE_S)
         log.info("started Rasa server pid %d on %s", self.process.pid, self.url)
         self._wait_ready()
 
@@ -132,17 +128,3 @@ class RasaServer:
             return self.log_file.read_bytes()[-2000:].decode("utf-8", "replace")
         except OSError:
             return ""
-
-
-def _terminate(process: subprocess.Popen[bytes]) -> None:
-    """SIGTERM the server's process group, SIGKILL it if it lingers."""
-    if process.poll() is not None:
-        return
-    try:
-        os.killpg(process.pid, signal.SIGTERM)
-        process.wait(timeout=_STOP_GRACE_S)
-    except subprocess.TimeoutExpired:
-        os.killpg(process.pid, signal.SIGKILL)
-        process.wait()
-    except ProcessLookupError:
-        pass

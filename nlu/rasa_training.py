@@ -20,7 +20,7 @@ from sklearn.model_selection import StratifiedKFold
 
 from nlu import corpus, fallback
 from nlu.corpus import Example
-from nlu.rasa_env import RasaEnv, RasaUnavailable
+from nlu.rasa_env import RasaEnv, RasaUnavailable, stop
 from nlu.result import IntentScore
 from nlu.text import normalise
 
@@ -107,18 +107,21 @@ def _run(
     log_file: Path,
     extra_env: dict[str, str] | None = None,
 ) -> None:
+    """Run a Rasa command to its end; it is killed on time-out and on any interruption of the wait
+    (a shutdown), so no training outlives the caller's interest in it."""
     with log_file.open("wb") as out:
         try:
-            done = subprocess.run(
-                command, cwd=env.work_dir, env=env.environ() | (extra_env or {}), stdout=out,
-                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, timeout=timeout_s, check=False,
-            )  # fmt: skip
+            process = env.spawn(command, out, extra_env)
+        except OSError as exc:
+            raise RasaUnavailable(f"cannot run {command[0]}: {exc}") from exc
+        try:
+            code = process.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired as exc:
             raise RasaUnavailable(
                 f"{Path(command[0]).name} {command[1]} timed out after {timeout_s:.0f} s"
             ) from exc
-        except OSError as exc:
-            raise RasaUnavailable(f"cannot run {command[0]}: {exc}") from exc
-    if done.returncode != 0:
+        finally:
+            stop(process, grace_s=0)
+    if code != 0:
         tail = log_file.read_bytes()[-_LOG_TAIL:].decode("utf-8", "replace")
-        raise RasaUnavailable(f"{' '.join(command[:3])} failed with exit code {done.returncode}:\n{tail}")
+        raise RasaUnavailable(f"{' '.join(command[:3])} failed with exit code {code}:\n{tail}")
