@@ -14,9 +14,13 @@ Per input ``x`` (the order of the paper's algorithm):
 7. delete the edges of ``b`` older than ``max_age`` and the nodes left without any edge.
 
 The network is initialised with the first two inputs. Weights are float32 rows of a preallocated
-matrix that doubles when full; squared norms are cached so that the distance to every node is one
-matrix-vector product (``||x||^2 + ||w||^2 - 2 x.w``); edges are an ``(E, 2)`` index array with an
-age array. Nothing is random: the same inputs in the same order give bit-identical networks.
+matrix that doubles when full; squared norms are cached so that ranking the nodes is one
+matrix-vector product (``||w||^2 - 2 x.w``). Edges live in one small ``{neighbour: age}`` dict per
+node: a node has a handful of neighbours, and per-step work on them in plain Python costs less than
+the numpy calls an edge array needs (searching, masking, fancy indexing: ~20 small calls a step were
+the cost at the sizes a class reaches; ``apprentice bench gwr`` compares with the public GWRs).
+``edges``/``ages`` give the ``(E, 2)`` / ``(E,)`` arrays the memory stores. Nothing is random: the
+same inputs in the same order give bit-identical networks.
 """
 
 from __future__ import annotations
@@ -112,8 +116,7 @@ class GWRNetwork:
         self._sq = np.zeros(capacity, dtype=np.float32)
         self._h = np.zeros(capacity, dtype=np.float32)
         self._n = 0
-        self._e = np.zeros((capacity, 2), dtype=np.int32)
-        self._age = np.zeros(capacity, dtype=np.int32)
+        self._adj: list[dict[int, int]] = []
         self._ne = 0
         self.samples = 0
         self._nov_count = 0
@@ -146,14 +149,14 @@ class GWRNetwork:
             raise ValueError("edge ages must be non-negative")
         net = cls(dim, config)
         net._reserve_nodes(n)
-        net._reserve_edges(edges.shape[0])
         net._w[:n] = weights
         net._sq[:n] = np.einsum("ij,ij->i", net._w[:n], net._w[:n])
         net._h[:n] = habituation
         net._n = n
-        net._e[: edges.shape[0]] = np.sort(edges, axis=1)
-        net._age[: edges.shape[0]] = ages
-        net._ne = edges.shape[0]
+        net._adj = [{} for _ in range(n)]
+        for (a, b), age in zip(edges.tolist(), ages.tolist(), strict=True):
+            net._ne += b not in net._adj[a]
+            net._adj[a][b] = net._adj[b][a] = int(age)
         net.samples = int(state.samples)
         net._nov_count = int(state.novelty_count)
         net._nov_sum = float(state.novelty_sum)
@@ -167,8 +170,8 @@ class GWRNetwork:
         return NetworkState(
             weights=self._w[: self._n].copy(),
             habituation=self._h[: self._n].copy(),
-            edges=self._e[: self._ne].copy(),
-            ages=self._age[: self._ne].copy(),
+            edges=self.edges,
+            ages=self.ages,
             samples=self.samples,
             novelty_count=self._nov_count,
             novelty_sum=self._nov_sum,
@@ -203,11 +206,16 @@ class GWRNetwork:
 
     @property
     def edges(self) -> IntArray:
-        return self._e[: self._ne].copy()
+        """``(E, 2)`` node pairs, the smaller index first, in node order."""
+        pairs = [(a, b) for a, near in enumerate(self._adj) for b in near if a < b]
+        return np.array(pairs, dtype=np.int32).reshape(-1, 2)
 
     @property
     def ages(self) -> IntArray:
-        return self._age[: self._ne].copy()
+        """The ages of ``edges``, in the same order."""
+        return np.array(
+            [age for a, near in enumerate(self._adj) for b, age in near.items() if a < b], dtype=np.int32
+        )
 
     @property
     def novelty_scale(self) -> tuple[int, float]:
@@ -241,16 +249,12 @@ class GWRNetwork:
 
     def neighbours(self, node: int) -> IntArray:
         """Indices of the nodes joined to ``node`` by an edge."""
-        return self._other_ends(self._incident(node), node)
+        return np.array(list(self._adj[node]), dtype=np.int32)
 
     def distances(self, queries: ArrayLike) -> FloatArray:
         """Distances ``(m, n_nodes)`` of ``m`` queries to every node."""
         queries = np.ascontiguousarray(queries, dtype=np.float32).reshape(-1, self.dim)
         return pairwise_distances(queries, self._w[: self._n], self._sq[: self._n], self.config.metric)
-
-    def _distances_to_all(self, x: FloatArray) -> FloatArray:
-        """The learning step's one distance computation: ``x`` against every node."""
-        return node_distances(self._w[: self._n], self._sq[: self._n], x[None, :], self.config.metric)[:, 0]
 
     # -------------------------------------------------------------- learning
 
@@ -278,9 +282,9 @@ class GWRNetwork:
                 self._record_novelty(self._distance_to(0, x))
             self._add_node(x)
             return 0, 0, 0
-        dist = self._distances_to_all(x)
-        b, s = self._two_best(dist)
-        d_b = self._distance_to(b, x)
+        b, s = self._two_best(x)
+        diff = x - self._w[b]
+        d_b = math.sqrt(float(diff @ diff)) if self.config.metric == "euclidean" else self._distance_to(b, x)
         self._record_novelty(d_b)
         self._connect(b, s)
         cfg = self.config
@@ -290,25 +294,37 @@ class GWRNetwork:
             r = self._add_node(0.5 * (self._w[b] + x))
             self._connect(r, b)
             self._connect(r, s)
-            self._remove_edges(self._find_edge(b, s))
-        incident = self._incident(b)
-        neighbours = self._other_ends(incident, b)
+            self._disconnect(b, s)
+        near = self._adj[b]
+        neighbours = list(near)
         if not insert:
-            self._move(np.array([b]), x, cfg.eps_b)
+            self._move_winner(b, diff, cfg.eps_b * float(self._h[b]))
             self._move(neighbours, x, cfg.eps_n)
-        self._age[incident] += 1
-        self._habituate(np.array([b]), cfg.tau_b)
-        self._habituate(neighbours, cfg.tau_n)
-        old = incident[self._age[incident] > cfg.max_age]
-        removed_nodes = self._prune(old)
-        return int(insert), removed_nodes, int(old.size)
+        h = self._h
+        hb = float(h[b])
+        h[b] = hb + cfg.tau_b * (cfg.kappa * (1.0 - hb) - 1.0)
+        old = []
+        for k in neighbours:
+            age = near[k] + 1
+            near[k] = self._adj[k][b] = age
+            if age > cfg.max_age:
+                old.append(k)
+            hk = float(h[k])
+            h[k] = hk + cfg.tau_n * (cfg.kappa * (1.0 - hk) - 1.0)
+        removed_nodes = self._prune(b, old) if old else 0
+        return int(insert), removed_nodes, len(old)
 
-    def _two_best(self, dist: FloatArray) -> tuple[int, int]:
-        pair = np.argpartition(dist, 1)[:2]
-        first, second = int(pair[0]), int(pair[1])
-        if dist[second] < dist[first]:
-            first, second = second, first
-        return first, second
+    def _two_best(self, x: FloatArray) -> tuple[int, int]:
+        """The best and second-best nodes: one matrix-vector product ranks them all."""
+        n = self._n
+        w = self._w[:n]
+        if self.config.metric == "euclidean":
+            rank = self._sq[:n] - 2.0 * (w @ x)  # ||x||^2 is the same for every node
+        else:
+            rank = node_distances(w, self._sq[:n], x[None, :], "cosine")[:, 0]
+        first = int(rank.argmin())
+        rank[first] = np.inf  # rank is a fresh array: the second best is the next minimum
+        return first, int(rank.argmin())
 
     def _distance_to(self, node: int, x: FloatArray) -> float:
         """Exact distance to one node (the expansion used for ranking loses precision near 0)."""
@@ -323,17 +339,21 @@ class GWRNetwork:
         self._nov_sum += distance
         self._nov_sq += distance * distance
 
-    def _move(self, nodes: IntArray, x: FloatArray, eps: float) -> None:
-        if nodes.size == 0:
-            return
-        rate = (eps * self._h[nodes])[:, None]
-        self._w[nodes] += rate * (x[None, :] - self._w[nodes])
-        rows = self._w[nodes]
-        self._sq[nodes] = np.einsum("ij,ij->i", rows, rows)
+    def _move_winner(self, node: int, diff: FloatArray, rate: float) -> None:
+        row = self._w[node]
+        row += rate * diff
+        self._sq[node] = float(row @ row)
 
-    def _habituate(self, nodes: IntArray, tau: float) -> None:
-        h = self._h[nodes]
-        self._h[nodes] = h + tau * (self.config.kappa * (1.0 - h) - 1.0)
+    def _move(self, nodes: list[int], x: FloatArray, eps: float) -> None:
+        if len(nodes) <= 4:  # row views in a loop beat fancy indexing for a few neighbours
+            for k in nodes:
+                self._move_winner(k, x - self._w[k], eps * float(self._h[k]))
+            return
+        index = np.array(nodes)
+        rows = self._w[index]
+        rows += (eps * self._h[index])[:, None] * (x[None, :] - rows)
+        self._w[index] = rows
+        self._sq[index] = np.einsum("ij,ij->i", rows, rows)
 
     # ------------------------------------------------------------ structure
 
@@ -343,6 +363,7 @@ class GWRNetwork:
         self._w[index] = weight
         self._sq[index] = float(np.dot(self._w[index], self._w[index]))
         self._h[index] = 1.0
+        self._adj.append({})
         self._n += 1
         return index
 
@@ -358,59 +379,23 @@ class GWRNetwork:
             grown[: self._n] = old[: self._n]
             setattr(self, name, grown)
 
-    def _reserve_edges(self, needed: int) -> None:
-        capacity = self._e.shape[0]
-        if needed <= capacity:
-            return
-        while capacity < needed:
-            capacity *= 2
-        edges = np.zeros((capacity, 2), dtype=np.int32)
-        ages = np.zeros(capacity, dtype=np.int32)
-        edges[: self._ne] = self._e[: self._ne]
-        ages[: self._ne] = self._age[: self._ne]
-        self._e, self._age = edges, ages
-
-    def _incident(self, node: int) -> IntArray:
-        e = self._e[: self._ne]
-        return np.flatnonzero((e[:, 0] == node) | (e[:, 1] == node)).astype(np.int32)
-
-    def _other_ends(self, incident: IntArray, node: int) -> IntArray:
-        pairs = self._e[incident]
-        return np.where(pairs[:, 0] == node, pairs[:, 1], pairs[:, 0]).astype(np.int32)
-
-    def _find_edge(self, a: int, b: int) -> IntArray:
-        lo, hi = min(a, b), max(a, b)
-        e = self._e[: self._ne]
-        return np.flatnonzero((e[:, 0] == lo) & (e[:, 1] == hi)).astype(np.int32)
-
     def _connect(self, a: int, b: int) -> None:
         """Create the edge a-b with age 0, or reset its age to 0 when it exists."""
-        found = self._find_edge(a, b)
-        if found.size:
-            self._age[found] = 0
-            return
-        self._reserve_edges(self._ne + 1)
-        self._e[self._ne] = (min(a, b), max(a, b))
-        self._age[self._ne] = 0
-        self._ne += 1
+        self._ne += b not in self._adj[a]
+        self._adj[a][b] = self._adj[b][a] = 0
 
-    def _remove_edges(self, indices: IntArray) -> None:
-        for j in sorted(indices.tolist(), reverse=True):
-            last = self._ne - 1
-            self._e[j] = self._e[last]
-            self._age[j] = self._age[last]
+    def _disconnect(self, a: int, b: int) -> None:
+        if self._adj[a].pop(b, None) is not None:
+            del self._adj[b][a]
             self._ne -= 1
 
-    def _prune(self, old_edges: IntArray) -> int:
-        """Remove the given edges, then the nodes that no edge reaches any more."""
-        if old_edges.size == 0:
-            return 0
-        ends = np.unique(self._e[old_edges].ravel())
-        self._remove_edges(old_edges)
-        e = self._e[: self._ne]
-        isolated = [int(v) for v in ends if not np.any(e == v)]
-        for node in sorted(isolated, reverse=True):
-            self._remove_node(node)
+    def _prune(self, node: int, old: list[int]) -> int:
+        """Remove the edges node-k (k in ``old``), then the nodes that no edge reaches any more."""
+        for k in old:
+            self._disconnect(node, k)
+        isolated = sorted((v for v in {node, *old} if not self._adj[v]), reverse=True)
+        for v in isolated:
+            self._remove_node(v)
         if isolated:
             logger.debug("removed %d isolated node(s), %d left", len(isolated), self._n)
         return len(isolated)
@@ -422,9 +407,12 @@ class GWRNetwork:
             self._w[node] = self._w[last]
             self._sq[node] = self._sq[last]
             self._h[node] = self._h[last]
-            e = self._e[: self._ne]
-            e[e == last] = node
-            e.sort(axis=1)
+            moved = self._adj[last]
+            self._adj[node] = moved
+            for k in moved:
+                near = self._adj[k]
+                near[node] = near.pop(last)
+        self._adj.pop()
         self._n -= 1
 
 

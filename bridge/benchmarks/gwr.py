@@ -11,6 +11,10 @@ Figures (docs/LEARNING.md explains them):
 * ``bandwidth_ratio``: node bytes scanned per second by one-view recognition on the largest size,
   over the bytes per second of a large numpy copy (read + write) measured in the same run;
 * ``showing_ms``: learning one 30-view showing into a network, features excluded;
+* ``peers``: learning a 30-view showing (the 6th of one object, 1792-d like the default features,
+  ~30 nodes) with the project's learner and network vs the update rules of the public Python GWRs
+  (giparisi/gwr-tb ``agwr.py``, yurytsoy/gwr; gwr/peers.py), same data and
+  parameters, interleaved so that all see the same load; and their one-view recognition;
 * ``bytes_per_node_sqlite`` / ``bytes_per_node_ram``.
 """
 
@@ -19,6 +23,7 @@ from __future__ import annotations
 import argparse
 import heapq
 import math
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -144,6 +149,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--loop-size", type=int, default=1000, help="nodes for the per-node loop baseline")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
+        "--peer-dim", type=int, default=1792, help="feature dimension of the peer comparison (default 1792)"
+    )
+    parser.add_argument("--peers-only", action="store_true", help="only the peer comparison (seconds)")
+    parser.add_argument(
         "--calibrate",
         action="store_true",
         help="instead of speed: measure the open-set rule on synthetic objects (held-out instances vs unseen"
@@ -163,7 +172,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
     limits = threadpool_limits(args.blas_threads) if args.blas_threads > 0 else None
     try:
-        result = calibrate(seeds=3) if args.calibrate else _run(args)
+        if args.calibrate:
+            result = calibrate(seeds=3)
+        elif args.peers_only:
+            result = {"peers": peer_comparison(np.random.default_rng(args.seed), args.peer_dim)}
+        else:
+            result = _run(args)
     finally:
         if limits is not None:
             limits.restore_original_limits()
@@ -204,6 +218,7 @@ def _run(args: argparse.Namespace) -> dict[str, Any]:
         result["bytes_per_node_ram"] = ram
     result.update(_loop_comparison(rng, args.loop_size, dim))
     result["showing_ms"] = _showing_ms(rng, dim)
+    result["peers"] = peer_comparison(rng, args.peer_dim)
     result["bytes_per_node_sqlite"] = _sqlite_per_node(rng, dim)
     result["targets"] = {"speedup_vs_loop": 50, "bandwidth_ratio": 0.5, "showing_ms": 50}
     return result
@@ -326,10 +341,69 @@ def _showing_ms(rng: np.random.Generator, dim: int) -> float:
     return float(np.median(times[1:]) * 1e3)
 
 
+def peer_comparison(rng: np.random.Generator, dim: int, repeats: int = 7) -> dict[str, Any]:
+    """ms to learn the 6th 30-view showing of one object, and to recognise one view, per implementation.
+
+    Fresh networks per repeat, each fed the same five earlier showings first; the minimum over the
+    interleaved repeats is reported (the least-disturbed run on a shared machine).
+    """
+    from gwr import GWRNetwork, Learner
+    from gwr.peers import ParisiGWR, TsoyGWR
+
+    raw = synthetic_objects(rng, 1, instance_spread=1.0, view_spread=1.5, dim=dim)[(0, 0)]
+    showings = [raw + 0.05 * rng.standard_normal(raw.shape) for _ in range(6)]
+    showings = [(s / np.linalg.norm(s, axis=1, keepdims=True)).astype(np.float32) for s in showings]
+
+    def learner() -> Any:
+        out = Learner(dim=dim)
+        for s in showings[:5]:
+            out.learn("object", s)
+        return out
+
+    def network() -> Any:
+        out = GWRNetwork(dim)
+        for s in showings[:5]:
+            out.learn(s)
+        return out
+
+    def peer(kind: Callable[[], Any]) -> Callable[[], Any]:
+        def build() -> Any:
+            out = kind()
+            for s in showings[:5]:
+                out.train(s)
+            return out
+
+        return build
+
+    makers: dict[str, tuple[Callable[[], Any], Callable[[Any], object]]] = {
+        "apprentice_learner": (learner, lambda m: m.learn("object", showings[5])),
+        "apprentice_network": (network, lambda m: m.learn(showings[5])),
+        "gwr_tb_agwr": (peer(ParisiGWR), lambda m: m.train(showings[5])),
+        "yurytsoy_gwr": (peer(TsoyGWR), lambda m: m.train(showings[5])),
+    }
+    best = {name: math.inf for name in makers}
+    nodes: dict[str, int] = {}
+    for _ in range(repeats):
+        for name, (make, learn) in makers.items():
+            model = make()
+            best[name] = min(best[name], _seconds(learn, model))
+            net = model.network("object") if name == "apprentice_learner" else model
+            nodes[name] = int(getattr(net, "n_nodes", getattr(net, "num_nodes", 0)))
+    ours = best["apprentice_learner"]
+    return {
+        "dim": dim,
+        "views_per_showing": len(showings[5]),
+        "showing_ms": {name: round(1e3 * t, 3) for name, t in best.items()},
+        "nodes_after": nodes,
+        "learner_vs_fastest_peer": round(min(best["gwr_tb_agwr"], best["yurytsoy_gwr"]) / ours, 2),
+    }
+
+
 def _ram_per_node(learner: Any) -> float:
     nodes = sum(info.nodes for info in learner.labels())
     buffers = sum(
-        sum(getattr(learner.network(label), name).nbytes for name in ("_w", "_sq", "_h", "_e", "_age"))
+        sum(getattr(learner.network(label), name).nbytes for name in ("_w", "_sq", "_h"))
+        + sum(sys.getsizeof(near) for near in learner.network(label)._adj)
         for label in learner
     )
     stack = learner._stacked()
