@@ -115,8 +115,9 @@ class BackboneMismatchError(PerceptualMemoryError):
     def __init__(self, stored: str, stored_dim: int | None, wanted: str, wanted_dim: int | None) -> None:
         super().__init__(
             f"this memory was learned with backbone {stored!r} ({stored_dim}-d features) but the "
-            f"current backbone is {wanted!r} ({wanted_dim}-d): its knowledge cannot be used; "
-            "use the same backbone, or a new memory file"
+            f"current backbone is {wanted!r} ({wanted_dim}-d): features of two backbones cannot be mixed; "
+            "run with the features it was learned with (--features), or start a new memory file "
+            "(--memory NEW.sqlite) and teach the objects again"
         )
         self.stored, self.wanted = stored, wanted
 

@@ -79,7 +79,8 @@ class MemoryNode(Node):
         if self.memory.backbone not in (None, backbone):
             raise ProtocolError(
                 "backbone_mismatch",
-                f"{relative}: features from {backbone!r}, memory holds {self.memory.backbone!r}",
+                f"{relative}: features from {backbone!r}, memory holds {self.memory.backbone!r}: "
+                "run with the features it was learned with, or teach the objects again into a new memory",
             )
 
     def _learning_memory(self, backbone: str, dim: int) -> PerceptualMemory:
