@@ -159,7 +159,7 @@ def plot_learned(rows: Sequence[LearnedRow], checks: Sequence[Check], path: Path
         picture.imshow(strip)
         picture.axis("off")
     _checks_table(fig.add_subplot(grid[-1, :]), checks)
-    verdicts = ", ".join(f"{sum(c.verdict == v for c in checks)} {v}" for v in _verdicts(checks))
+    verdicts = " · ".join(f"{sum(c.verdict == v for c in checks)} {v}" for v in _verdicts(checks))
     fig.suptitle(
         f"{title}\n{len(rows)} objects learned from {sum(r.views for r in rows)} views; "
         f"{len(checks)} questions: {verdicts or 'none'}",

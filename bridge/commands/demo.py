@@ -37,15 +37,15 @@ def register(verbs: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    started = time.perf_counter()  # the wall time reported includes loading the libraries (~20 s)
+    memory = _memory(args)
+    print(f"starting the robot's nodes (camera, vision, NLU, memory at {memory}) ...", file=sys.stderr)
     from bridge.demo import PLANS, run_demo, write_summary
     from bridge.view.attach import opened_view
     from bridge.world import ROBOT, RobotService
     from dialogue.similarity import EmbeddingSimilarity
 
-    started = time.perf_counter()
-    memory = _memory(args)
     config = service_config(args)
-    print(f"starting the robot's nodes (camera, vision, NLU, memory at {memory}) ...", file=sys.stderr)
     with opened_view(args) as view:
         service = RobotService(config, paced=False)  # a live camera: the timings are the real ones
         service.memory_file = memory
