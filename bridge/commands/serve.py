@@ -116,6 +116,13 @@ def check_service(args: argparse.Namespace, names: Sequence[str]) -> None:
     if unknown:
         raise CLIError(f"unknown node(s) {', '.join(unknown)}; known: {', '.join(FACTORIES)}")
     scene, memory = getattr(args, "scene", EMPTY_SCENE), getattr(args, "memory", None) or memory_path()
+    for option, node, given in (
+        ("--scene", "camera", scene != EMPTY_SCENE),
+        ("--memory", "memory", memory != memory_path()),
+    ):
+        if given and node not in names:  # an option nothing here would read
+            here = ",".join(names) or "none"
+            raise CLIError(f"{option} is for the {node} node, which does not run here (--nodes {here})")
     if "camera" in names:
         from vision.sources import SourceError, open_source
 

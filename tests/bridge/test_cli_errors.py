@@ -64,6 +64,7 @@ CASES = {
     "bad scene (chat)": ["chat", "--scene", "pcd:missing.pcd"],
     "bad scene scheme": ["serve", "--scene", "nope:x"],
     "unknown node": ["serve", "--nodes", "camera,bogus"],
+    "option no node here reads": ["serve", "--nodes", "echo", "--scene", "synthetic:mug"],
     "corrupt memory (serve)": ["serve", "--nodes", "memory", "--memory", "corrupt.sqlite"],
     "corrupt memory (chat)": ["chat", "--memory", "corrupt.sqlite"],
     "corrupt memory (demo)": ["demo", "--memory", "corrupt.sqlite"],
