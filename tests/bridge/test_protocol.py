@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bridge import protocol
 
@@ -194,3 +196,38 @@ def test_the_recorder_keeps_good_messages_and_drops_bad_ones(tmp_path: Path) -> 
         recorder.close()
     said = [protocol.SpeechIn.parse(r.payload).text for r in SessionReader(path, strict=True)]
     assert said == ["first", "last"]
+
+
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=20),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=12), inner, max_size=5),
+    max_leaves=20,
+)
+FIELD_NAMES = sorted(
+    {f.name for classes in protocol.MESSAGES.values() for cls in classes for f in fields(cls)}  # type: ignore[arg-type]
+    | {"error", "encoding", "size", "counts", "dtype", "shape", "data", "coefficients", "inliers"}
+)
+OBJECTS = st.dictionaries(st.sampled_from(FIELD_NAMES), JSON_VALUES, max_size=8)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    cls=st.sampled_from([cls for classes in protocol.MESSAGES.values() for cls in classes]),
+    obj=OBJECTS,
+)
+def test_any_json_object_parses_or_gives_a_typed_error(
+    cls: type[protocol.Message], obj: dict[str, Any]
+) -> None:
+    """Whatever a client sends, ``parse`` answers a message or a ProtocolError, never another
+    exception (which a node would report as ``internal``, with a traceback)."""
+    payload = protocol.json.dumps(obj).encode()  # NaN and infinity as a hostile client sends them
+    try:
+        message = cls.parse(payload)
+    except protocol.ProtocolError as exc:
+        assert exc.code in ("malformed", "too_large")
+    else:
+        assert type(message).parse(message.encode()) == message or cls in (
+            protocol.LearnRequest,
+            protocol.RecognizeRequest,
+            protocol.CollectReply,
+        )
