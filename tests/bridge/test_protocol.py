@@ -93,7 +93,8 @@ def test_feature_messages_round_trip() -> None:
     learn = protocol.LearnRequest.parse(protocol.LearnRequest("mug", features, "bb").encode())
     assert learn.label == "mug" and np.array_equal(learn.features, features)
     reply = protocol.CollectReply(1, "complete", "3", 3, "bb", features)
-    assert np.array_equal(protocol.CollectReply.parse(reply.encode()).features, features)
+    parsed = protocol.CollectReply.parse(reply.encode()).features
+    assert parsed is not None and np.array_equal(parsed, features)
 
 
 def _refused(cls: type[protocol.Message], payload: Any) -> protocol.ProtocolError:
