@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import queue
 import signal
 import socket
@@ -23,6 +22,7 @@ from bridge.nodes.nlu import NLUNode
 from nlu import NLUConfig
 
 ROBOT = "dialoguetest"
+pytestmark = pytest.mark.slow  # the memory node runs in a subprocess
 SERVE_MEMORY = [sys.executable, "-m", "bridge.cli", "serve", "--nodes", "memory"]
 
 
@@ -34,7 +34,7 @@ class Robot:
         self.heard: queue.Queue[str] = queue.Queue()
         session.declare_subscriber(
             protocol.key(ROBOT, protocol.SPEECH_OUT),
-            lambda s: self.heard.put(json.loads(s.payload.to_bytes())["text"]),
+            lambda s: self.heard.put(protocol.SpeechOut.parse(s.payload.to_bytes()).text),
         )
         self.proc: subprocess.Popen[bytes] | None = None
 
@@ -52,7 +52,7 @@ class Robot:
 
     def say(self, text: str) -> None:
         message = protocol.SpeechIn(text, stamp=time.time())
-        self.session.put(protocol.key(ROBOT, protocol.SPEECH_IN), protocol.dumps(message.to_json()))
+        self.session.put(protocol.key(ROBOT, protocol.SPEECH_IN), message.encode())
 
     def next_line(self, timeout: float = 30.0) -> str:
         return self.heard.get(timeout=timeout)

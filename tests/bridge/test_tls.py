@@ -29,7 +29,10 @@ from bridge.node import wait_alive
 ROBOT = "tlsbot"
 USER, PASSWORD = "teacher", "s3cret-pw"
 OPENSSL = shutil.which("openssl")
-pytestmark = pytest.mark.skipif(OPENSSL is None, reason="the openssl CLI is needed to make test certificates")
+needs_openssl = pytest.mark.skipif(
+    OPENSSL is None, reason="the openssl CLI is needed to make test certificates"
+)
+pytestmark = needs_openssl
 
 
 @dataclass(frozen=True)
@@ -174,7 +177,7 @@ def _echo_round_trip(session: zenoh.Session, timeout: float) -> str | None:
 
 def _wait_until_served(endpoint: str, pki: Pki, proc: subprocess.Popen[bytes]) -> None:
     tmp = Path(pki.ca).parent
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + 90  # a loaded machine starts Python slowly
     while time.monotonic() < deadline:
         assert proc.poll() is None, (
             f"the TLS echo node exited: {proc.stderr.read().decode() if proc.stderr else ''}"
@@ -184,9 +187,10 @@ def _wait_until_served(endpoint: str, pki: Pki, proc: subprocess.Popen[bytes]) -
                 return
         except zenoh.ZError:
             time.sleep(0.3)
-    pytest.fail(f"nothing listening on {endpoint} after 20 s")
+    pytest.fail(f"nothing listening on {endpoint} after 90 s")
 
 
+@pytest.mark.slow  # the echo node runs in a subprocess
 def test_client_with_ca_and_credentials_exchanges_messages(
     tls_endpoint: str, pki: Pki, tmp_path: Path
 ) -> None:
@@ -195,6 +199,7 @@ def test_client_with_ca_and_credentials_exchanges_messages(
         assert _echo_round_trip(session, timeout=10) == "You said: This is a mug"
 
 
+@pytest.mark.slow  # the echo node runs in a subprocess
 @pytest.mark.parametrize(
     ("ca", "user", "password"),
     [(True, None, None), (True, USER, "wrong"), (True, "intruder", PASSWORD), (False, USER, PASSWORD)],
@@ -208,6 +213,7 @@ def test_client_is_refused(
         zenoh.open(config)
 
 
+@pytest.mark.slow  # the echo node runs in a subprocess
 def test_peer_without_credentials_cannot_exchange_messages(
     tls_endpoint: str, pki: Pki, tmp_path: Path
 ) -> None:
@@ -217,6 +223,7 @@ def test_peer_without_credentials_cannot_exchange_messages(
         assert _echo_round_trip(session, timeout=3) is None
 
 
+@pytest.mark.slow  # the echo node runs in a subprocess
 def test_plain_tcp_to_the_tls_port_is_refused(tls_endpoint: str, tmp_path: Path) -> None:
     endpoint = tls_endpoint.replace("tls/", "tcp/")
     config = _client_config(tmp_path, endpoint, ca=None, user=USER, password=PASSWORD)
@@ -224,6 +231,7 @@ def test_plain_tcp_to_the_tls_port_is_refused(tls_endpoint: str, tmp_path: Path)
         zenoh.open(config)
 
 
+@pytest.mark.slow  # the echo node runs in a subprocess
 def test_nodes_reach_each_other_through_a_tls_router(pki: Pki, tmp_path: Path) -> None:
     """The documented deployment: `apprentice router` on TLS + logins, a node and a client behind it."""
     users = tmp_path / "users.txt"

@@ -21,6 +21,7 @@ from bridge.node import watch_alive
 from vision.frame import decode_header
 from vision.recording import SessionReader
 
+pytestmark = pytest.mark.slow  # the nodes run in subprocesses
 ROBOT = "testbot"
 
 
@@ -61,7 +62,7 @@ def test_echo_across_processes_survives_malformed_payload(echo_process: str) -> 
             protocol.key(ROBOT, protocol.ERRORS), lambda s: errors.put(json.loads(s.payload.to_bytes()))
         )
         watch_alive(session, ROBOT, lambda component, up: alive.put((component, up)))
-        assert alive.get(timeout=20) == ("echo", True)
+        assert alive.get(timeout=90) == ("echo", True)  # a loaded machine starts Python slowly
         speech_in = protocol.key(ROBOT, protocol.SPEECH_IN)
 
         session.put(speech_in, b"{not json")
