@@ -31,7 +31,7 @@ from bridge.speech.vad import utterances
 
 # Household objects absent from corpora/nlu/*.yml and the synthetic scene (a test checks it).
 NEW_OBJECT_NAMES = (
-    "ladle", "corkscrew", "nutcracker", "sieve", "thermos", "spirit level", "screwdriver",
+    "doormat", "corkscrew", "nutcracker", "sieve", "thermos", "spirit level", "screwdriver",
     "tape measure", "paintbrush", "highlighter", "stopwatch", "hair dryer", "doorstop", "coaster",
     "jigsaw puzzle", "yoga mat", "pillow", "blanket", "flower vase", "picture frame", "alarm clock",
     "teddy bear", "baseball cap", "sunglasses", "hand mirror", "nail file", "hair clip", "razor",

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 import wave
 from pathlib import Path
 
 import pytest
 
+from bridge.cli import main as cli_main
 from bridge.speech.asr import (
     ConfidenceModel,
     Evidence,
@@ -36,9 +38,14 @@ from bridge.speech.microphone import (
     SpeakerUnavailable,
     input_devices,
 )
+from bridge.speech.open_evaluation import NEW_OBJECT_NAMES, name_right
+from bridge.speech.open_vocabulary import OpenVocabularyRecognizer, _reconciled, transcribe_file
 from bridge.speech.tts import EspeakSpeaker, SpeechOutputError
 from bridge.speech.vad import utterances
+from bridge.speech.whisper import WhisperResult, WhisperUnavailable, hotwords
 from dialogue.config import DialogueConfig
+from nlu import corpus
+from vision.synthetic import list_categories
 
 pytestmark = pytest.mark.skipif(
     shutil.which("espeak-ng") is None or shutil.which("sox") is None, reason="espeak-ng and sox are needed"
@@ -277,3 +284,91 @@ def test_missing_speaker_is_a_typed_error() -> None:
         pytest.skip("this machine has an audio output")
     with pytest.raises(SpeakerUnavailable):
         SpeakerSink().play(bytes(320), SAMPLE_RATE)
+
+
+# --- open vocabulary: Whisper beside the grammar -----------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def open_recognizer(grammar: Grammar) -> OpenVocabularyRecognizer:
+    try:
+        return OpenVocabularyRecognizer(grammar)
+    except WhisperUnavailable as exc:
+        pytest.skip(f"Whisper is not available: {exc}")
+
+
+def test_new_object_names_are_new_and_enough() -> None:
+    known = {ex.entity for f in (corpus.TRAIN_FILE, corpus.TEST_FILE) for ex in corpus.load(f) if ex.entity}
+    known |= {c.replace("_", " ") for c in list_categories()}
+    assert len(NEW_OBJECT_NAMES) >= 50 and len(set(NEW_OBJECT_NAMES)) == len(NEW_OBJECT_NAMES)
+    assert [n for n in NEW_OBJECT_NAMES if n in known] == []
+
+
+def test_hotwords_keep_the_most_recent_labels_within_the_prompt() -> None:
+    assert hotwords([]) is None
+    assert hotwords(["mug", "tea kettle"]) == "mug, tea kettle"
+    many = hotwords([f"label number {i}" for i in range(200)])
+    assert many is not None and len(many) <= 600 and many.endswith("label number 199")
+
+
+def _grammar_said(text: str, confidence: float = 0.9) -> Transcript:
+    return Transcript(text, confidence, "grammar", 0.0, 1.0, None)
+
+
+@pytest.mark.parametrize(
+    ("grammar_text", "whisper_text", "kept"),
+    [
+        ("this is a tea kettle", "this is a tea cattle", "this is a tea kettle"),  # the known spelling
+        ("this is a tea kettle", "this is a spirit level", "this is a spirit level"),  # a new name
+        ("this is a mug", "it is a mug", "it is a mug"),  # other words: Whisper's
+        ("forget the teapot", "forget the tea pot", "forget the teapot"),
+    ],
+)
+def test_the_grammar_keeps_a_known_label_only_when_whisper_heard_it_too(
+    grammar_text: str, whisper_text: str, kept: str
+) -> None:
+    second = WhisperResult(whisper_text, 0.7, -0.35, 0.01)
+    result = _reconciled(_grammar_said(grammar_text), second, ("tea kettle", "mug", "teapot"))
+    assert result.text == kept
+    assert result.engine == ("pocketsphinx" if kept == grammar_text else "whisper")
+
+
+@pytest.mark.slow
+def test_known_labels_bias_whisper(open_recognizer: OpenVocabularyRecognizer, tmp_path: Path) -> None:
+    pcm = read_wav(_say("this is a tea kettle", tmp_path))
+    assert open_recognizer.whisper.transcribe(pcm, ["tea kettle"]).text == "this is a tea kettle"
+
+
+@pytest.mark.slow
+def test_commands_stay_with_the_grammar_and_new_names_go_to_whisper(
+    open_recognizer: OpenVocabularyRecognizer, tmp_path: Path
+) -> None:
+    command = transcribe_file(open_recognizer, _say("what is this", tmp_path))
+    assert (command.text, command.engine) == ("what is this", "pocketsphinx")
+    named = transcribe_file(open_recognizer, _say("this is a screwdriver", tmp_path))
+    assert named.engine == "whisper" and name_right(named.text, "screwdriver"), named
+    assert named.confidence >= DialogueConfig().asr_min_confidence
+
+
+@pytest.mark.slow
+def test_out_of_grammar_speech_is_heard_by_whisper_not_forced_into_the_grammar(
+    open_recognizer: OpenVocabularyRecognizer, tmp_path: Path
+) -> None:
+    said = "please open the window and then close the door"
+    heard = transcribe_file(open_recognizer, _say(said, tmp_path))
+    assert heard.engine == "whisper" and word_errors(said, heard.text) <= 2, heard
+
+
+@pytest.mark.slow
+def test_transcribe_command_prints_one_json_line_per_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    good = _say("what is this", tmp_path)
+    (tmp_path / "bad.wav").write_bytes(b"not a wav")
+    code = cli_main(["speech", "transcribe", str(good), str(tmp_path / "bad.wav"), "--json"])
+    out, err = capsys.readouterr()
+    lines = [json.loads(line) for line in out.splitlines()]
+    assert code == 1
+    assert lines == [{"file": str(good), "text": "what is this", "confidence": lines[0]["confidence"],
+                      "engine": "pocketsphinx"}]  # fmt: skip
+    assert err.count("\n") == 1 and "bad.wav" in err and "Traceback" not in err
