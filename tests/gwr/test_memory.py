@@ -220,8 +220,8 @@ def test_export_import_round_trip_without_pickle(path: Path, tmp_path: Path) -> 
         assert other.recognize(showing(2, 8, n=5)).label == "spoon"
         assert other.learner.resolve("biscuits") == "cookies"
         nodes = other.learner.network("mug").n_nodes
-        other.import_(export)  # importing a label that exists merges the knowledge
-        assert other.learner.network("mug").n_nodes == 2 * nodes
+        assert other.import_(export) == []  # the same export again: its showings are held already
+        assert other.learner.network("mug").n_nodes == nodes
     with PerceptualMemory(tmp_path / "third.sqlite", backbone="resnet50", dim=DIM) as third:
         with pytest.raises(BackboneMismatchError):
             third.import_(export)
