@@ -70,6 +70,9 @@ class FrameResult:
     timings_ms: dict[str, float] = field(default_factory=dict)  # wall clock per stage
     cpu_ms: dict[str, float] = field(default_factory=dict)  # CPU time per stage
     counts: dict[str, int] = field(default_factory=dict)  # points entering each stage
+    # Hand and arm pieces (reaching in from beyond the table, held beside an object, or right next to
+    # such a piece): seen, never objects, so a single held mug is one object (issue 13).
+    hands: list[ObjectReport] = field(default_factory=list)
 
     @property
     def focus(self) -> ObjectReport | None:
@@ -98,6 +101,7 @@ class FrameResult:
             "objects": [o.to_json() for o in self.objects],
             "focus_id": self.focus_id,
             "view": view,
+            "hands": len(self.hands),
         }
 
 
@@ -128,7 +132,7 @@ class VisionPipeline:
         timer = StageTimer()
         states = self.tracker.step(seg) if seg.status in (SegmentStatus.OK, SegmentStatus.NO_OBJECTS) else []
         timer.lap("track")
-        objects = self._objects(frame, seg.candidates, states, seg.plane)
+        objects, hands = _split_hands(self._objects(frame, seg.candidates, states, seg.plane), seg.candidates)
         timer.lap("mask")
         focus_id = self.tracker.focus_id
         view = self._view(frame, objects, states, focus_id)
@@ -151,6 +155,7 @@ class VisionPipeline:
             timings,
             cpu,
             counts,
+            hands,
         )
 
     def _objects(
@@ -232,6 +237,44 @@ class VisionPipeline:
         partial = Flag.TOUCHES_BORDER.value in report.flags
         accepted, reason = self.gate.judge(focus_id, report.mask, state.visible, partial)
         return make_view(frame, report.mask, focus_id, self.config.preprocess, accepted, reason)
+
+
+def _split_hands(
+    reports: list[ObjectReport], candidates: list[Candidate], margin: float = 0.05
+) -> tuple[list[ObjectReport], list[ObjectReport]]:
+    """(objects, hands): untracked pieces that reach in from beyond the table, are the rest of a cluster
+    a tracked object was held in, or lie within ``margin`` of a reaching piece, are the hand and arm;
+    untracked pieces too small or too large to be an object are neither (segmentation noise).
+    """
+    arms = [c.points for c in candidates if Flag.REACHES_OUTSIDE in c.flags and len(c.points)]
+    arm = np.concatenate(arms) if arms else np.zeros((0, 3), np.float32)
+    objects: list[ObjectReport] = []
+    hands: list[ObjectReport] = []
+    for report in reports:
+        if report.track_id is not None:
+            objects.append(report)
+            continue
+        if {Flag.TOO_SMALL.value, Flag.TOO_LARGE.value} & set(report.flags):
+            continue
+        near = (
+            len(arm) and np.min(np.linalg.norm(arm - np.asarray(report.centroid, np.float32), axis=1)) < 0.25
+        )
+        hand = {Flag.REACHES_OUTSIDE.value, Flag.ATTACHED.value} & set(report.flags)
+        (hands if hand or (near and _touches(report, candidates, arm, margin)) else objects).append(report)
+    return objects, hands
+
+
+def _touches(
+    report: ObjectReport, candidates: list[Candidate], arm: npt.NDArray[np.float32], margin: float
+) -> bool:
+    """Whether the candidate behind an untracked report has a point within ``margin`` of the arm."""
+    from scipy.spatial import cKDTree
+
+    cand = next((c for c in candidates if c.mask is report.mask), None)
+    if cand is None or not len(cand.points):
+        return False
+    dist, _ = cKDTree(arm).query(cand.points, k=1, distance_upper_bound=margin)
+    return bool(np.isfinite(dist).any())
 
 
 def _bbox(mask: BoolArray) -> tuple[int, int, int, int]:

@@ -100,7 +100,7 @@ class SegmentConfig:
     split: bool = True
     split_stride: int = 2  # pixel stride of the edge image (at fx = reference_fx)
     split_smooth: int = 5  # box filter (strided pixels) of the points the normals come from
-    depth_jump: float = 0.012  # a step of more than this + depth_jump_z * z^2 (metres) between neighbours
+    depth_jump: float = 0.02  # a step of more than this + depth_jump_z * z^2 (metres) between neighbours
     depth_jump_z: float = 0.01
     concavity: float = 0.1  # cut when (n_a - n_b) . (p_a - p_b) / |p_a - p_b| < -concavity
     min_part_pixels: int = 60  # strided pixels a split part needs to stand alone (else it joins a neighbour)
