@@ -153,3 +153,7 @@ def test_a_bad_memory_file_is_one_line_and_left_as_it_was(
     assert "Traceback" not in done.stderr, done.stderr
     assert str(path) in done.stderr.strip().splitlines()[-1]
     assert path.read_bytes() == before
+
+
+def test_the_shipped_recording_passes_the_check() -> None:
+    assert check_recording(SHIPPED) > 600
