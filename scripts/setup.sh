@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-APT_PACKAGES=(libusb-1.0-0 libgomp1 espeak-ng sox graphviz libportaudio2)
+APT_PACKAGES=(libusb-1.0-0 libgomp1 espeak-ng sox graphviz libportaudio2 chromium)
 
 log() { printf '[setup] %s\n' "$*"; }
 

@@ -87,12 +87,21 @@ def entity_part(label: str) -> str:
 
 
 def blueprint() -> rrb.Blueprint:
-    """The default layout: the camera and the 3-D scene left, dialogue, recognition, views right."""
+    """The default layout: camera, depth and the 3-D scene left; dialogue, views, recognition and
+    memory right; the camera timeline selected (scrub a replay on its recorded time)."""
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial2DView(origin="world/camera", name="camera"),
-                rrb.Spatial3DView(origin="world", name="3-D scene"),
+                rrb.Horizontal(
+                    rrb.Spatial2DView(
+                        origin="world/camera", contents=["+ $origin/**", "- $origin/depth"], name="camera"
+                    ),
+                    rrb.Spatial2DView(origin="world/camera", contents=["+ $origin/depth"], name="depth"),
+                    column_shares=[2, 1],
+                ),
+                rrb.Spatial3DView(
+                    origin="world", contents=["+ $origin/**", "- /world/camera/depth"], name="3-D scene"
+                ),
             ),
             rrb.Vertical(
                 rrb.TextLogView(origin="dialogue", name="dialogue"),
@@ -101,11 +110,12 @@ def blueprint() -> rrb.Blueprint:
                     rrb.TextDocumentView(origin="views/count", name="views"),
                 ),
                 rrb.TextDocumentView(origin="recognition/answer", name="recognition"),
-                rrb.TimeSeriesView(origin="recognition", name="open-set score"),
+                rrb.TimeSeriesView(origin="recognition", name="open-set score vs threshold"),
                 rrb.TextDocumentView(origin="memory/labels", name="memory"),
             ),
             column_shares=[3, 2],
         ),
+        rrb.TimePanel(timeline=CAMERA_TIMELINE),
         collapse_panels=True,
     )
 

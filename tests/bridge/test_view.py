@@ -16,7 +16,7 @@ from rerun.chunk import RrdReader
 from bridge import protocol
 from bridge.view.scene import SceneLogger, ViewConfig, track_color
 from bridge.view.server import ViewerServer
-from vision.frame import encode_frame
+from vision.frame import downscale, encode_frame
 from vision.pipeline import VisionPipeline
 from vision.recording import SessionWriter
 from vision.synthetic import render_showing
@@ -51,9 +51,9 @@ def colours(path: Path, entity: str) -> set[tuple[int, int, int]]:
     return found
 
 
-def write_session(path: Path, frames: int = FRAMES) -> None:
+def write_session(path: Path, frames: int = FRAMES, downscale_by: int = 1) -> None:
     """A short session: a mug on the table, the user greets and asks what the robot knows."""
-    shown = render_showing("mug", 1, 1, n_frames=frames)
+    shown = [downscale(f, downscale_by) for f in render_showing("mug", 1, 1, n_frames=frames)]
     with SessionWriter(path) as writer:
         t = 100.0
         for frame in shown:
