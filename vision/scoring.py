@@ -71,16 +71,17 @@ def ground_truth(labels: IntArray, scheme: Scheme = "auto", merge_parts: bool = 
 
 
 def _looks_mosd(labels: IntArray) -> bool:
-    """mOSD when every object label is ≥ 20 and some pixel is table (1–9)."""
+    """mOSD when some pixel is table (1–9), some object (≥ 20), and no label is 10–19."""
     values = np.unique(labels)
-    return bool(np.any((values >= 1) & (values <= 9)) and not np.any((values >= 10) & (values < 20)))
+    table, objects = np.any((values >= 1) & (values <= 9)), np.any(values >= 20)
+    return bool(table and objects and not np.any((values >= 10) & (values < 20)))
 
 
 def score_scene(name: str, truth: IntArray, predicted: IntArray, valid: npt.NDArray[np.bool_]) -> SceneScore:
     """Compare object ids ``truth`` with segment ids ``predicted`` (both 0 = none) on ``valid`` pixels."""
     t, p = truth[valid], predicted[valid]
     t_ids = [int(i) for i in np.unique(t) if i > 0]
-    p_ids = [int(i) for i in np.unique(predicted) if i > 0]
+    p_ids = [int(i) for i in np.unique(p) if i > 0]
     inter = _joint(t, p, t_ids, p_ids)
     t_area = np.array([np.count_nonzero(t == i) for i in t_ids], np.float64)
     p_area = np.array([np.count_nonzero(p == j) for j in p_ids], np.float64)
