@@ -83,9 +83,15 @@ class Interpreters(Context):
         return None
 
     def _proposed(self) -> str | None:
-        """The label the robot's pending question put forward ("It's a shampoo.", "Did you say soda?")."""
-        proposals = {AWAITING_FEEDBACK: self.episode.recognised, CONFIRMING_LABEL: self.episode.label}
-        return proposals.get(self.state, self.episode.label if self.state == DOUBTING_NAME else None)
+        """The label the robot's pending question put forward ("It's a shampoo.", "Did you say soda?",
+        "Is it really a banana?")."""
+        episode = self.episode
+        proposals = {
+            AWAITING_FEEDBACK: episode.recognised,
+            CONFIRMING_LABEL: episode.label,
+            DOUBTING_NAME: episode.label,
+        }
+        return proposals.get(self.state)
 
     def interpret_progress(self, event: EventData) -> None:
         progress: ViewsProgress = event.kwargs["progress"]

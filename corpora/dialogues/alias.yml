@@ -59,7 +59,9 @@ dialogues:
     expect: {knowledge: [laundry detergent, shampoo]}
 
   - name: with similarity turned off a similar label is learned as new
-    settings: {similarity: false}
+    # Nobody asked whether a cup is the mug, and the learner takes the cup's views for the mug, so the
+    # robot questions the name before learning it (issue 12); open_set false makes the simulation agree.
+    settings: {similarity: false, open_set: false}
     knowledge: [mug]
     camera: synthetic:cup
     turns:
@@ -68,5 +70,7 @@ dialogues:
       - user: "Yes."
         robot:
           - Ok, could you show me the cup?
-          - I finished learning the cup.
+          - I thought this was the mug. Is it really a cup?
+      - user: "Yes."
+        robot: I finished learning the cup.
     expect: {knowledge: [cup, mug]}
