@@ -30,6 +30,7 @@ from bridge.commands.serve import (
     settings_from,
 )
 from bridge.console import PROMPT, ChatScreen
+from bridge.view.options import add_view_arguments
 
 if TYPE_CHECKING:
     import zenoh
@@ -67,6 +68,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
     )
     add_service_arguments(parser)
     add_network_arguments(parser)
+    add_view_arguments(parser)
     parser.set_defaults(func=_run)
 
 
@@ -96,6 +98,8 @@ def _run(args: argparse.Namespace) -> NoReturn:
         from bridge.recording import SessionRecorder
 
         closers.insert(0, SessionRecorder(session, args.robot, args.record).close)
+    if args.view or args.save is not None:
+        closers.insert(0, _start_view(session, args))
     saved = _terminal_settings(tty)
     try:
         nodes = _start(session, args.robot, names, config, closers)
@@ -115,7 +119,18 @@ def _run(args: argparse.Namespace) -> NoReturn:
     finally:
         _leave(screen, saved)
     # A recording is closed whole however long it takes: a cut MCAP file cannot be replayed.
-    _close_within(closers, LEAVE_WITHIN_S if args.record is None else RECORDING_CLOSE_S)
+    _close_within(closers, LEAVE_WITHIN_S if args.record is None and args.save is None else RECORDING_CLOSE_S)
+
+
+def _start_view(session: zenoh.Session, args: argparse.Namespace) -> Callable[[], None]:
+    """The --view/--save view node on the chat's session (docs/VIEW.md); returns what closes it."""
+    import contextlib
+
+    from bridge.view.attach import attached_view
+
+    stack = contextlib.ExitStack()
+    stack.enter_context(attached_view(session, args.robot, args))
+    return stack.close
 
 
 def _names(nodes: str) -> list[str]:
