@@ -182,3 +182,41 @@ def test_kill_9_leaves_no_real_rasa_server(state: Path) -> None:
     service = _serve(state, REAL_RASA)
     _wait_for("the Rasa server", lambda: _child(state, "rasa", "run", "--enable-api"), 300)
     _kill_9_leaves_no_child(service, state)
+
+
+def test_a_child_spawned_by_a_passing_thread_outlives_that_thread(tmp_path: Path) -> None:
+    """The parent-death signal fires when the forking *thread* ends: children are forked by one
+    long-lived thread, so a server (re)started from a worker that then ends is not killed with it."""
+    import threading
+
+    from nlu.rasa_env import RasaEnv, stop
+
+    env = RasaEnv(executable=Path("/bin/sleep"), state_dir=tmp_path / "rasa")
+    env.prepare()
+    started: list[subprocess.Popen[bytes]] = []
+    with (tmp_path / "out.log").open("wb") as out:
+        worker = threading.Thread(target=lambda: started.append(env.spawn(["/bin/sleep", "60"], out)))
+        worker.start()
+        worker.join()
+    time.sleep(0.5)
+    assert started[0].poll() is None, "the child died with the thread that asked for it"
+    stop(started[0], grace_s=0.5)
+    assert started[0].poll() is not None
+
+
+def test_a_child_dies_when_its_parent_is_killed(tmp_path: Path) -> None:
+    """kill -9 of any process that spawned through RasaEnv.spawn takes the child with it."""
+    marker = tmp_path / "child-of-this-test"
+    script = (
+        "import sys, time\nfrom pathlib import Path\nfrom nlu.rasa_env import RasaEnv\n"
+        f"env = RasaEnv(executable=Path('/bin/sleep'), state_dir=Path({str(tmp_path / 'rasa')!r}))\n"
+        "env.prepare()\n"
+        f"env.spawn(['/bin/sh', '-c', 'sleep 60; : {marker}'], open('/dev/null', 'wb'))\n"
+        "print('spawned', flush=True)\ntime.sleep(60)\n"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, cwd=REPO)
+    assert parent.stdout is not None and parent.stdout.readline() == b"spawned\n"
+    _wait_for("the child", lambda: _processes_under(marker), 10)
+    parent.kill()
+    parent.wait()
+    _wait_for("the child gone", lambda: not _processes_under(marker), 5)
