@@ -96,6 +96,7 @@ def view_overhead(rate: float, seconds: float) -> dict[str, Any]:
     with_view = measure("bytes", rate, seconds, view=True)
     keys = ("delivered_hz", "latency_ms_p50", "latency_ms_p95")
     return {
+        "draw_ms": draw_costs(),
         "without": {**{k: without.to_json()[k] for k in keys}, "cpu_s_per_s": without.cpu_s_per_s},
         "with": {
             **{k: with_view.to_json()[k] for k in keys},
@@ -104,6 +105,41 @@ def view_overhead(rate: float, seconds: float) -> dict[str, Any]:
             "frames_drawn": with_view.frames_drawn,
         },
     }
+
+
+def draw_costs(frames: int = 20) -> dict[str, float | None]:
+    """Milliseconds the view spends per drawn frame (colour, depth, boxes, 3-D points, mask) on the
+    synthetic mug at 640x480 with vision's real reports, into an .rrd file; and per frame it skips."""
+    import tempfile
+    from pathlib import Path
+
+    import rerun as rr
+
+    from bridge import protocol
+    from bridge.view.scene import SceneLogger, ViewConfig
+    from vision.pipeline import VisionPipeline
+    from vision.synthetic import render_showing
+
+    shown = render_showing("mug", 1, 1, n_frames=frames)
+    pipeline = VisionPipeline()
+    for i, frame in enumerate(shown):
+        frame.stamp = 1000.0 + i  # a second apart: every frame is due
+    reports = [protocol.VisionObjects.from_result(pipeline.process(f), f.frame_id) for f in shown]
+    payloads = [encode_frame(f) for f in shown]
+    drawn: list[float] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        stream = rr.RecordingStream("apprentice-bench")
+        stream.set_sinks(rr.FileSink(str(Path(tmp) / "bench.rrd")))
+        scene = SceneLogger(stream, ViewConfig(depth_hz=1.0))
+        for payload, report in zip(payloads, reports, strict=True):
+            started = time.perf_counter()
+            scene.frame(payload)
+            scene.objects(report)
+            drawn.append(1000.0 * (time.perf_counter() - started))
+        skipped = _time_ms(lambda: scene.frame(payloads[-1]))  # not due again: kept, not drawn
+        stream.flush()
+        stream.disconnect()
+    return {"drawn_p50": _percentile(sorted(drawn[1:]), 50), "skipped": skipped}
 
 
 def learn_episodes(count: int) -> dict[str, Any]:
