@@ -86,13 +86,13 @@ def _run(args: argparse.Namespace) -> NoReturn:
     source: UtteranceSource
     voice: Voice = screen
     if args.speech:
-        source, voice = _spoken()
+        source, voice = _spoken(screen)
     session = zenoh.open(settings_from(args).to_zenoh())  # a port in use fails here
     print(f"starting the robot ({', '.join(names) or 'nodes elsewhere'}):", file=sys.stderr)
-    print(f"  {'settings':<9}", end="", file=sys.stderr, flush=True)
-    config = service_config(args)
+    print(f"  {'libraries':<10}", end="", file=sys.stderr, flush=True)
+    config = service_config(args)  # imports the NLU library (spaCy): seconds
     config.dialogue = _dialogue_config(args)
-    print(f"read in {time.perf_counter() - started:5.1f} s", file=sys.stderr)
+    print(f"loaded in {time.perf_counter() - started:5.1f} s", file=sys.stderr)
     closers: list[Callable[[], None]] = [session.close]
     if args.record is not None:
         from bridge.recording import SessionRecorder
@@ -100,7 +100,7 @@ def _run(args: argparse.Namespace) -> NoReturn:
         closers.insert(0, SessionRecorder(session, args.robot, args.record).close)
     if args.view or args.save is not None:
         closers.insert(0, _start_view(session, args))
-    saved = _terminal_settings(tty)
+    saved, code = _terminal_settings(tty), 0
     try:
         nodes = _start(session, args.robot, names, config, closers)
         if not args.speech:
@@ -116,10 +116,16 @@ def _run(args: argparse.Namespace) -> NoReturn:
         user.finished.wait()
     except KeyboardInterrupt:
         pass
+    except Exception as error:  # a node that cannot start: one line, as the CLI's boundary would say
+        from bridge.cli import describe
+
+        print(f"apprentice chat: {describe(error)}", file=sys.stderr)
+        code = 1
     finally:
-        _leave(screen, saved)
+        _leave(screen, saved, farewell=code == 0)
     # A recording is closed whole however long it takes: a cut MCAP file cannot be replayed.
-    _close_within(closers, LEAVE_WITHIN_S if args.record is None and args.save is None else RECORDING_CLOSE_S)
+    seconds = LEAVE_WITHIN_S if args.record is None and args.save is None else RECORDING_CLOSE_S
+    _close_within(closers, seconds, code)
 
 
 def _start_view(session: zenoh.Session, args: argparse.Namespace) -> Callable[[], None]:
@@ -146,15 +152,44 @@ def _dialogue_config(args: argparse.Namespace) -> Any:
     return DialogueConfig(answer_timeout_s=args.answer_timeout or default)
 
 
-def _spoken() -> tuple[Any, Any]:
+def _spoken(screen: ChatScreen) -> tuple[Any, Any]:
+    """Microphone and speaker; the chat ends after the robot's goodbye, as when typing."""
     from bridge.console import CLIError
     from bridge.speech.microphone import MicrophoneUnavailable
     from bridge.speech.session import spoken_conversation
 
     try:
-        return spoken_conversation()
+        source, voice = spoken_conversation()
     except MicrophoneUnavailable as exc:
         raise CLIError(f"cannot listen: {exc}; run chat without --speech to type instead", 2) from None
+    return UntilGoodbye(source, screen.goodbye), HeardGoodbye(voice, screen.goodbye)
+
+
+class HeardGoodbye:
+    """A Voice that notes the robot's goodbye before saying it."""
+
+    def __init__(self, voice: Any, goodbye: threading.Event) -> None:
+        self.voice = voice
+        self.goodbye = goodbye
+
+    def say(self, text: str) -> None:
+        if text.startswith("Goodbye"):
+            self.goodbye.set()
+        self.voice.say(text)
+
+
+class UntilGoodbye:
+    """An UtteranceSource that stops after the utterance the robot answered with its goodbye."""
+
+    def __init__(self, source: Any, goodbye: threading.Event) -> None:
+        self.source = source
+        self.goodbye = goodbye
+
+    def utterances(self) -> Iterator[Heard]:
+        for heard in self.source.utterances():
+            yield heard  # resumed once the robot has answered
+            if self.goodbye.is_set():
+                return
 
 
 def _start(
@@ -170,16 +205,20 @@ def _start(
     nodes: list[Node] = []
     for name in names:
         began = time.perf_counter()
-        print(f"  {name:<9}", end="", file=sys.stderr, flush=True)
-        node = FACTORIES[name](config)(session, robot)
-        node.start()
+        print(f"  {name:<10}", end="", file=sys.stderr, flush=True)
+        try:
+            node = FACTORIES[name](config)(session, robot)
+            node.start()
+        except Exception:
+            print("failed", file=sys.stderr)  # the reason follows on its own line
+            raise
         nodes.append(node)
         closers.insert(0, node.close)  # closed in reverse order of start, the session last
         print(f"ready in {time.perf_counter() - began:5.1f} s", file=sys.stderr)
         similarity = getattr(node, "similarity", None)
         if similarity is not None:  # loaded now, not in the middle of the first "Is a cup a mug?"
             began = time.perf_counter()
-            print(f"  {'words':<9}", end="", file=sys.stderr, flush=True)
+            print(f"  {'words':<10}", end="", file=sys.stderr, flush=True)
             similarity.similarity("mug", "cup")
             print(f"ready in {time.perf_counter() - began:5.1f} s", file=sys.stderr)
     return nodes
@@ -296,18 +335,18 @@ def _terminal_settings(tty: bool) -> list[Any] | None:
     return termios.tcgetattr(sys.stdin.fileno())
 
 
-def _leave(screen: ChatScreen, saved: list[Any] | None) -> None:
+def _leave(screen: ChatScreen, saved: list[Any] | None, farewell: bool) -> None:
     """Terminal restored; the farewell said unless the robot already said goodbye."""
     if saved is not None:
         import termios
 
         termios.tcsetattr(sys.stdin.fileno(), termios.TCSADRAIN, saved)
     screen.input_done()
-    if not screen.goodbye.is_set():
+    if farewell and not screen.goodbye.is_set():
         screen.note("robot> Goodbye!")
 
 
-def _close_within(closers: list[Callable[[], None]], seconds: float) -> NoReturn:
+def _close_within(closers: list[Callable[[], None]], seconds: float, code: int) -> NoReturn:
     """Close nodes and session on a helper thread, then leave the process, after ``seconds`` at the
     latest. The exit is immediate: the interpreter's own shutdown took 5-8 s more (threads of the
     models' libraries), and every change to the memory is already committed to its file."""
@@ -326,4 +365,4 @@ def _close_within(closers: list[Callable[[], None]], seconds: float) -> NoReturn
         log.info("closing took over %.1f s; leaving anyway", seconds)
     sys.stdout.flush()
     sys.stderr.flush()
-    os._exit(0)
+    os._exit(code)

@@ -68,8 +68,8 @@ def test_a_typed_chat_as_a_person_sees_it(tmp_path: Path) -> None:
     child.expect(pexpect.EOF, timeout=10)
     child.close()
     screen = _screen(tmp_path)
-    for component in ("camera", "vision", "memory", "nlu", "dialogue"):
-        assert re.search(rf"  {component}\s+ready in\s+[\d.]+ s", screen), component
+    for component in ("libraries", "camera", "vision", "memory", "nlu", "dialogue", "words"):
+        assert re.search(rf"  {component}\s+(ready|loaded) in\s+[\d.]+ s", screen), component
     assert "you> robot>" not in screen
     assert "Loading weights" not in screen and "it/s]" not in screen
     assert "Traceback" not in screen
