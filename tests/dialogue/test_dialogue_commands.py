@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -32,3 +33,15 @@ def test_check_reports_bad_files(tmp_path: Path, capsys: pytest.CaptureFixture[s
 def test_check_simulate_prints_the_summary(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["dialogue", "check", "--simulate", str(CORPUS / "paper.yml")]) == 0
     assert capsys.readouterr().out.rstrip().endswith("2 passed, 0 failed")
+
+
+def test_graph_groups_arrows_and_has_a_legend(tmp_path: Path) -> None:
+    from dialogue.graph import draw
+
+    source = draw(tmp_path / "dialogue.dot").read_text(encoding="utf-8")
+    arrows = re.findall(r'(\w+) -> (\w+) \[label=("[^"]*"|\S+) color="([^"]+)"', source)
+    keys = [(a, b, colour) for a, b, _, colour in arrows]
+    assert len(keys) == len(set(keys)), "one arrow per source, destination and kind"
+    assert all(label.count("cancel") == 0 for *_, label, _ in arrows), "cancel is in the legend"
+    assert sum(b == "back_to_idle" for _, b, _ in keys) >= 8
+    assert "legend" in source and "cancel, goodbye" in source
