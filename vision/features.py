@@ -9,8 +9,10 @@ concatenated. Which weights the ResNet carries matters more than anything else h
   ever downloaded behind the user's back.
 * a path: a state dict (or a file written by ``apprentice backbone train``) the user names.
 * ``shipped``: the small ResNet the project trains itself on synthetic base categories
-  (vision/backbone.py), shipped in vision/weights/. The offline default, chosen by measurement
-  (docs/FEATURES.md).
+  (vision/backbone.py), shipped in vision/weights/; the default until real photographs were
+  measured. Its normals stream stays in the default.
+* ``lite0`` (the default): the ImageNet EfficientNet-Lite0 colour stream with the shipped normals
+  stream (vision/efficientnet.py), chosen by measurement (docs/FEATURES.md).
 * ``random``: seeded random initialisation, the measured baseline. Its features are nearly collinear
   (mean pairwise cosine ~0.99), so it is only usable with max-pooling and feature standardisation.
 
@@ -42,8 +44,10 @@ logger = logging.getLogger(__name__)
 
 Pooling = Literal["avg", "max"]
 SHIPPED_WEIGHTS = Path(__file__).parent / "weights" / "apprentice_resnet10.pt"
-DEFAULT_FEATURES = "shipped"
-"""What ``default`` means: chosen by measurement on the evaluation protocols (docs/FEATURES.md)."""
+DEFAULT_FEATURES = "lite0"
+"""What ``default`` means: chosen by measurement on real photographs (COIL-100) and the synthetic
+protocols together (docs/FEATURES.md): the ImageNet EfficientNet-Lite0 colour stream beside the
+shipped resnet10 normals stream (vision/efficientnet.py)."""
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 LITE0_NAMES = ("lite0", "efficientnet-lite0")
@@ -477,9 +481,10 @@ def collinearity(features: npt.ArrayLike, max_rows: int = 2000) -> dict[str, flo
 def make_extractor(spec: str = "default", **overrides: Any) -> FeatureExtractor:
     """An extractor by short name, as the CLI's ``--features NAME`` spells it.
 
-    ``default`` (= ``DEFAULT_FEATURES``, the shipped backbone: best on every protocol, docs/FEATURES.md),
-    ``shipped``, ``random`` (resnet18 at 224 px unless overridden), ``imagenet`` (resnet50 as in the
-    paper), ``handmade``, or a path to a weights file. Keyword overrides go to :class:`ResNetConfig`.
+    ``default`` (= ``DEFAULT_FEATURES``: ``lite0``, best on real photographs, docs/FEATURES.md),
+    ``lite0``, ``shipped``, ``random`` (resnet18 at 224 px unless overridden), ``imagenet`` (resnet50
+    as in the paper), ``handmade``, or a path to a weights file. Keyword overrides go to
+    :class:`ResNetConfig` (to :class:`vision.efficientnet.TwoStreamConfig` for lite0).
     Weights without a standardiser of their own get the one shipped for them in
     vision/weights/standardizers/, when there is one.
     """

@@ -2,6 +2,12 @@
 
 One view is both 224x224 crops (colour and surface normals), so a ResNet extractor runs two images
 per view. Random uint8 crops are used: the speed of a ResNet does not depend on the pixels.
+
+Per extractor: ``ms_per_view`` over ``--views`` views in batches of ``--batch-size``;
+``showing_ms``, one 30-view showing in one batch (what a collection costs when extracted at its
+end); ``tail_ms``, the last batch of a showing extracted while it is collected
+(vision.streaming.BackgroundExtraction, 4 views): what remains between the 30th view and the
+features when extraction keeps up with the views.
 """
 
 from __future__ import annotations
@@ -21,8 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--batch-size", type=int, default=16, help="views per forward pass (default 16)")
     parser.add_argument(
         "--extractors",
-        default="shipped,random-resnet18,random-resnet50,handmade",
-        help="comma-separated: shipped, random-ARCH, imagenet, handmade",
+        default="lite0,shipped,random-resnet18,handmade",
+        help="comma-separated: lite0 (the default), shipped, random-ARCH, imagenet, handmade",
     )
 
 
@@ -58,15 +64,29 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             if device == "cuda":
                 torch.cuda.synchronize()
             seconds = time.perf_counter() - start
+            showing = _timed(extractor, (views * 30)[:30], device)
+            tail = _timed(extractor, views[:4], device)
             info = extractor.describe()
             result[f"{spec}/{device}"] = {
                 "views_per_s": round(args.views / seconds, 2),
                 "ms_per_view": round(1000 * seconds / args.views, 2),
+                "showing_ms": round(1000 * showing, 1),
+                "tail_ms": round(1000 * tail, 1),
                 "architecture": info.get("architecture", info["extractor"]),
                 "input_size": info.get("input_size"),
                 "dim": info["dim"],
             }
     return result
+
+
+def _timed(extractor: Any, views: list[Any], device: str) -> float:
+    import torch
+
+    start = time.perf_counter()
+    extractor(views)
+    if device == "cuda":
+        torch.cuda.synchronize()
+    return time.perf_counter() - start
 
 
 def _build(spec: str, device: str, batch_size: int, make_extractor: Any) -> Any:

@@ -31,7 +31,9 @@ def register(verbs: argparse._SubParsersAction) -> None:
     std.add_argument("--views-dir", type=Path, default=None, help="rendered-view store (default cache)")
     std.set_defaults(func=_standardize)
     info = actions.add_parser("info", help="architecture, source, sha256 and training notes of weights")
-    info.add_argument("--features", default="default", help="default, shipped, random, imagenet or a file")
+    info.add_argument(
+        "--features", default="default", help="default, lite0, shipped, random, imagenet or a file"
+    )
     info.add_argument("--json", action="store_true", help="print one JSON object")
     info.set_defaults(func=_info)
 

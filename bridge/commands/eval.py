@@ -73,6 +73,15 @@ def add_corpus_arguments(parser: argparse.ArgumentParser) -> None:
         "--input-size", type=int, default=None, help="ResNet input side (default: the weights')"
     )
     parser.add_argument(
+        "--color-weight", type=float, default=None, help="lite0: share of the colour stream (default 0.5)"
+    )
+    parser.add_argument(
+        "--color-norm",
+        choices=("half", "imagenet"),
+        default=None,
+        help="lite0: colour input mean/std 0.5 (default) or ImageNet's",
+    )
+    parser.add_argument(
         "--standardize",
         choices=("base", "self", "none"),
         default="base",
@@ -139,6 +148,10 @@ def load_corpus(args: argparse.Namespace) -> dict[str, Any]:
         overrides["architecture"] = args.architecture
     if args.input_size:
         overrides["input_size"] = args.input_size
+    if args.color_weight is not None:
+        overrides["color_weight"] = args.color_weight
+    if args.color_norm:
+        overrides["color_norm"] = args.color_norm
     extractor = (
         make_extractor("handmade")
         if args.features == "handmade"
