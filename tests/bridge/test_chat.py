@@ -12,6 +12,7 @@ import os
 import re
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -22,7 +23,7 @@ STARTUP_S = 400.0  # all nodes on 2 busy cores: 50-80 s measured, Rasa not used
 ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
 
 
-def _spawn(tmp_path: Path, *options: str) -> pexpect.spawn:
+def _spawn(tmp_path: Path, *options: str) -> Any:
     env = {**os.environ, "APPRENTICE_STATE_DIR": str(tmp_path / "state"), "TERM": "xterm"}
     env.pop("CI", None)
     child = pexpect.spawn(
