@@ -104,7 +104,9 @@ class MemoryNode(Node):
         request = protocol.RecognizeRequest.parse(payload)
         self._check_backbone(protocol.MEMORY_RECOGNIZE, request.backbone)
         if not len(self.memory.learner):
-            return protocol.RecognizeReply(None, None, False, 0.0, None)
+            empty = protocol.RecognizeReply(None, None, False, 0.0, None)
+            self._publish_recognized(empty)
+            return empty
         answer = self.memory.recognize(request.features)
         reply = protocol.RecognizeReply(
             label=answer.label if answer.known else None,
