@@ -17,8 +17,17 @@ import numpy.typing as npt
 
 from vision.frame import RGBDFrame
 from vision.preprocess import PreprocessConfig, View, ViewGate, make_view, mask_from_points
-from vision.segment import Candidate, Flag, Plane, SegmentConfig, SegmentStatus, StageTimer, segment
-from vision.track import ParticleTracker, TrackerConfig, TrackState, TrackStatus
+from vision.segment import (
+    Candidate,
+    Flag,
+    Plane,
+    SegmentConfig,
+    SegmentResult,
+    SegmentStatus,
+    StageTimer,
+    segment,
+)
+from vision.track import ParticleTracker, TrackerConfig, TrackState, TrackStatus, supported
 
 log = logging.getLogger(__name__)
 BoolArray = npt.NDArray[np.bool_]
@@ -132,7 +141,8 @@ class VisionPipeline:
         timer = StageTimer()
         states = self.tracker.step(seg) if seg.status in (SegmentStatus.OK, SegmentStatus.NO_OBJECTS) else []
         timer.lap("track")
-        objects, hands = _split_hands(self._objects(frame, seg.candidates, states, seg.plane), seg.candidates)
+        reports = self._objects(frame, seg.candidates, states, seg.plane)
+        objects, hands = _split_hands(reports, seg, self.config.tracker.support_gap)
         timer.lap("mask")
         focus_id = self.tracker.focus_id
         view = self._view(frame, objects, states, focus_id)
@@ -240,12 +250,14 @@ class VisionPipeline:
 
 
 def _split_hands(
-    reports: list[ObjectReport], candidates: list[Candidate], margin: float = 0.05
+    reports: list[ObjectReport], seg: SegmentResult, gap: float, margin: float = 0.05
 ) -> tuple[list[ObjectReport], list[ObjectReport]]:
     """(objects, hands): untracked pieces that reach in from beyond the table, are the rest of a cluster
-    a tracked object was held in, or lie within ``margin`` of a reaching piece, are the hand and arm;
-    untracked pieces too small or too large to be an object are neither (segmentation noise).
+    a tracked object was held in, float above table and objects (more than ``gap``), or lie within
+    ``margin`` of a reaching piece, are the hand and arm; untracked pieces too small or too large to be
+    an object are neither (segmentation noise).
     """
+    candidates = seg.candidates
     arms = [c.points for c in candidates if Flag.REACHES_OUTSIDE in c.flags and len(c.points)]
     arm = np.concatenate(arms) if arms else np.zeros((0, 3), np.float32)
     objects: list[ObjectReport] = []
@@ -259,7 +271,9 @@ def _split_hands(
         near = (
             len(arm) and np.min(np.linalg.norm(arm - np.asarray(report.centroid, np.float32), axis=1)) < 0.25
         )
-        hand = {Flag.REACHES_OUTSIDE.value, Flag.ATTACHED.value} & set(report.flags)
+        hand = bool({Flag.REACHES_OUTSIDE.value, Flag.ATTACHED.value} & set(report.flags))
+        cand = next((c for c in candidates if c.mask is report.mask), None)
+        hand = hand or (cand is not None and not supported(cand, seg, gap))
         (hands if hand or (near and _touches(report, candidates, arm, margin)) else objects).append(report)
     return objects, hands
 

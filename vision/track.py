@@ -63,6 +63,13 @@ class TrackerConfig:
     icp_iterations: int = 15
     hand_margin: float = 0.05  # a cluster this near a reaching-in cluster does not start a track
     confirm_frames: int = 3  # a track this young that a hand reaches is dropped (it was the hand)
+    # Where a hand was in the last frames still counts as hand: the last piece of an arm leaving the
+    # view is no new object (it started a track every loop of a looped showing: issue 17, F12).
+    hand_memory_frames: int = 5
+    hand_memory_points: int = 400  # per frame, a random subset of the reaching clusters' voxels
+    # A new object stands on the table or on another object: a cluster floating higher than this above
+    # both (a hand coming in over the far edge, its arm still beyond the reach margin) starts no track.
+    support_gap: float = 0.03
     max_unexplained: float = 0.4  # share of a cluster's points the object's shape cannot explain
     max_unexplained_near_hand: float = 0.15  # the same when a hand reaches in next to the cluster
     min_cover: float = 0.85  # share of the shape's points a cluster covers for the object to be seen whole
@@ -123,6 +130,7 @@ class ParticleTracker:
         self._tracks: dict[int, _Track] = {}
         self._next_id = 1
         self.focus_id: int | None = None
+        self._hand_memory: deque[FloatArray] = deque(maxlen=self.config.hand_memory_frames)
 
     @property
     def track_ids(self) -> list[int]:
@@ -130,6 +138,7 @@ class ParticleTracker:
 
     def reset(self) -> None:
         self._tracks.clear()
+        self._hand_memory.clear()
         self.focus_id = None
 
     def step(self, result: SegmentResult) -> list[TrackState]:
@@ -145,9 +154,9 @@ class ParticleTracker:
         usable = [i for i, c in enumerate(result.candidates) if c.usable]
         matches = self._associate(result.candidates, usable)
         tree = cKDTree(scene) if len(scene) else None
-        reaching = [
-            c.points for c in result.candidates if c.flags & {Flag.REACHES_OUTSIDE, Flag.TOUCHES_BORDER}
-        ]
+        now = [c.points for c in result.candidates if c.flags & {Flag.REACHES_OUTSIDE, Flag.TOUCHES_BORDER}]
+        reaching = now + list(self._hand_memory)
+        self._remember_hand(now)
         states = []
         for track_id in list(self._tracks):
             track = self._tracks[track_id]
@@ -165,7 +174,8 @@ class ParticleTracker:
             cand = result.candidates[i]
             # Something reaching in (from outside the table or the view) is no new object, and neither is
             # a piece right next to it (the fingertips of a hand whose arm is a separate cluster).
-            if i not in matched and up is not None and not self._in_hand(cand, reaching):
+            fresh = i not in matched and up is not None and not self._in_hand(cand, reaching)
+            if fresh and up is not None and supported(cand, result, self.config.support_gap):
                 states.append(self._start(cand, up, i))
         self._choose_focus(states)
         return sorted(states, key=lambda s: s.track_id)
@@ -405,6 +415,13 @@ class ParticleTracker:
                 matches[track_id] = i
         return matches
 
+    def _remember_hand(self, reaching: list[FloatArray]) -> None:
+        """Keep a bounded subset of this frame's reaching voxels (an empty frame is remembered too)."""
+        points = np.concatenate(reaching) if reaching else np.zeros((0, 3), np.float32)
+        if len(points) > self.config.hand_memory_points:
+            points = points[self._rng.choice(len(points), self.config.hand_memory_points, replace=False)]
+        self._hand_memory.append(points)
+
     def _in_hand(self, cand: Candidate, reaching: list[FloatArray]) -> bool:
         if cand.flags & {Flag.REACHES_OUTSIDE, Flag.TOUCHES_BORDER}:
             return True
@@ -457,3 +474,20 @@ def _motion(track: _Track) -> float:
 
 def _tuple(v: npt.NDArray[np.floating]) -> tuple[float, float, float]:
     return float(v[0]), float(v[1]), float(v[2])
+
+
+def supported(cand: Candidate, result: SegmentResult, gap: float) -> bool:
+    """Whether a cluster's lowest points rest on the table or on another cluster (within ``gap``)."""
+    if result.plane is None or not len(cand.points):
+        return True
+    a, b, c, d = result.plane.coefficients
+    height = cand.points @ np.array([a, b, c], np.float32) + np.float32(d)
+    if float(height.min()) <= gap:
+        return True
+    low = cand.points[height <= float(height.min()) + 0.01]
+    for other in result.candidates:
+        if other is not cand and len(other.points):
+            dist, _ = cKDTree(other.points).query(low, k=1, distance_upper_bound=gap)
+            if np.isfinite(dist).any():
+                return True
+    return False

@@ -19,6 +19,10 @@ from typing import Any
 NAME = "vision"
 HELP = "segment/track/mask/crop stage timings per 640x480 frame (median, p95, points/s)"
 TARGET_MS = 33.0
+DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
+# Real multi-object frames: stacked boxes, occluded objects, cylinders side by side (3-8 objects each).
+MOSD_SCENES = ("learn21", "learn22", "learn24", "learn28", "learn33", "learn34", "learn36", "learn39")
+PCL_CAPTURES = ("table_scene_mug_stereo_textured", "milk_cartoon_all_small_clorox")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,6 +31,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--pcd", type=Path, nargs="*", default=None, help="time these PCD files instead")
     parser.add_argument("--cores", type=int, default=1, help="CPUs the process may use (default 1)")
     parser.add_argument("--baseline-frames", type=int, default=3, help="frames for the no-downsampling run")
+    parser.add_argument(
+        "--real-data",
+        type=Path,
+        default=DATA,
+        help="folder with pcl/ and mosd/ real captures for the real-capture rows (default ../shared/data)",
+    )
+    parser.add_argument("--no-real", action="store_true", help="skip the real-capture rows")
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
@@ -85,7 +96,58 @@ def _measure(args: argparse.Namespace) -> dict[str, Any]:
         "stages": stages,
         "no_downsampling_total_cpu_ms_median": round(base_total, 1),
         "speedup_vs_no_downsampling": round(base_total / max(same_total, 1e-6), 1),
+        "real_captures": [] if args.no_real else _real_rows(args.real_data),
     }
+
+
+def _real_rows(data: Path) -> list[dict[str, Any]]:
+    """Per real frame set: CPU median of the pipeline, and of it without the touching-object split
+    (the pipeline before issue 13) on the same frames, each frame on a fresh tracker."""
+    import numpy as np
+
+    from vision.pipeline import PipelineConfig, VisionPipeline
+    from vision.segment import SegmentConfig
+    from vision.sources.pcd import read_pcd
+
+    rows: list[dict[str, Any]] = []
+    for name, folder, stems in (("mosd", data / "mosd", MOSD_SCENES), ("pcl", data / "pcl", PCL_CAPTURES)):
+        paths = [folder / f"{stem}.pcd" for stem in stems if (folder / f"{stem}.pcd").exists()]
+        if not paths:
+            rows.append({"set": name, "note": f"no captures found in {folder}"})
+            continue
+        frames = [read_pcd(p) for p in paths]
+        now = _cpu_each(VisionPipeline(), frames)
+        before = _cpu_each(VisionPipeline(PipelineConfig(segment=SegmentConfig(split=False))), frames)
+        rows.append(
+            {
+                "set": name,
+                "frames": len(frames),
+                "resolution": f"{frames[0].intrinsics.width}x{frames[0].intrinsics.height}",
+                "cpu_ms_median": round(float(np.median(now)), 2),
+                "cpu_ms_p95": round(float(np.percentile(now, 95)), 2),
+                "no_split_cpu_ms_median": round(float(np.median(before)), 2),
+                "ratio_to_no_split": round(float(np.median(now) / max(np.median(before), 1e-6)), 2),
+                "meets_target": bool(np.median(now) <= TARGET_MS),
+            }
+        )
+    return rows
+
+
+def _cpu_each(pipeline: Any, frames: list[Any], repeats: int = 3) -> list[float]:
+    """CPU ms of each frame processed on its own (tracker reset), the median of ``repeats`` runs."""
+    import statistics
+
+    pipeline.process(frames[0])  # warm-up
+    out = []
+    for frame in frames:
+        runs = []
+        for _ in range(repeats):
+            pipeline.reset()
+            cpu = time.process_time()
+            pipeline.process(frame)
+            runs.append((time.process_time() - cpu) * 1000.0)
+        out.append(statistics.median(runs))
+    return out
 
 
 def _frames(args: argparse.Namespace) -> tuple[list[Any], str]:

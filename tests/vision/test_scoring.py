@@ -97,3 +97,38 @@ def test_eval_segmentation_cli_on_mosd(tmp_path: Path) -> None:
     assert by_name["learn0"]["found_mask"] == by_name["learn0"]["objects"] == 2
     assert by_name["learn17"]["found_mask"] == 2  # the stacked boxes come out as two segments
     assert out["total"]["recall_mask"] == 1.0 and out["total"]["median_mask_iou"] >= 0.85
+
+
+def test_unorganised_scene_is_segmented_like_the_organised_one(tmp_path: Path) -> None:
+    """A HEIGHT 1 copy of a stacked-box scene (points shuffled, NaNs dropped) is not refused."""
+    from vision.scoring import ground_truth, label_image, score_scene
+    from vision.segment import segment
+    from vision.sources.pcd import read_pcd
+
+    source = MOSD / "learn17.pcd"
+    if not source.exists():
+        pytest.skip(f"mOSD scenes not found at {MOSD} (../shared/data/mosd)")
+    frame = read_pcd(source)
+    pts = np.asarray(frame.metadata["points"]).reshape(-1, 3)
+    ok = np.isfinite(pts).all(axis=1)
+    order = np.random.default_rng(0).permutation(int(ok.sum()))
+    rgb = frame.color.reshape(-1, 3)[ok][order].astype(np.uint32)
+    rec = np.zeros(len(order), [("label", "<u4"), ("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("rgba", "<u4")])
+    rec["label"] = np.asarray(frame.metadata["labels"]).reshape(-1)[ok][order]
+    rec["x"], rec["y"], rec["z"] = pts[ok][order].T
+    rec["rgba"] = (rgb[:, 0] << 16) | (rgb[:, 1] << 8) | rgb[:, 2]
+    n = len(rec)
+    path = tmp_path / "flat.pcd"
+    path.write_bytes(
+        b"FIELDS label x y z rgba\nSIZE 4 4 4 4 4\nTYPE U F F F U\nCOUNT 1 1 1 1 1\n"
+        + f"WIDTH {n}\nHEIGHT 1\nPOINTS {n}\nDATA binary\n".encode()
+        + rec.tobytes()
+    )
+    flat = read_pcd(path)
+    assert flat.metadata["virtual_pixels"] is True
+    assert np.isfinite(flat.depth).sum() == n  # one point per pixel: the grid's phase was found
+    result = segment(flat)
+    predicted = label_image([c.mask for c in result.candidates if c.usable], flat.shape)
+    labels = np.asarray(flat.metadata["labels"])
+    score = score_scene("flat", ground_truth(labels), predicted, labels > 0)
+    assert score.found_mask == score.objects == 2

@@ -79,7 +79,8 @@ def read_pcd(path: str | Path) -> RGBDFrame:
     records = _decode_body(path, header, body)
     points, rgb, labels = _columns(path, header, records)
     if header.height == 1:
-        return _unorganised_frame(path, points[0], None if rgb is None else rgb[0], labels)
+        flat_labels = None if labels is None else labels[0]
+        return _unorganised_frame(path, points[0], None if rgb is None else rgb[0], flat_labels)
     return _to_frame(path, points, rgb, labels)
 
 
@@ -326,12 +327,12 @@ def _projected_frame(
         raise PCDError(f"{path}: fewer than 10 valid points in front of the camera")
     p = points[valid]
     f = CameraIntrinsics.default().fx
-    u, v = f * p[:, 0] / p[:, 2], f * p[:, 1] / p[:, 2]
+    (u, phase_u), (v, phase_v) = _dephase(f * p[:, 0] / p[:, 2]), _dephase(f * p[:, 1] / p[:, 2])
     lo_u, lo_v = np.floor(u.min()), np.floor(v.min())
     w, h = int(u.max() - lo_u) + 2, int(v.max() - lo_v) + 2
     if w * h > _MAX_POINTS:
         raise PCDError(f"{path}: the unorganised cloud spans {w}x{h} pixels of a 525 px camera: too wide")
-    k = CameraIntrinsics(w, h, f, f, float(-lo_u), float(-lo_v))
+    k = CameraIntrinsics(w, h, f, f, float(-lo_u - phase_u), float(-lo_v - phase_v))
     col, row = np.rint(u - lo_u).astype(np.int64), np.rint(v - lo_v).astype(np.int64)
     order = np.argsort(-p[:, 2])  # far first: the nearest point of a pixel is written last and wins
     pixel = row[order] * w + col[order]
@@ -347,6 +348,17 @@ def _projected_frame(
         image[pixel] = labels[valid][order]
         metadata["labels"] = image.reshape(h, w)
     return RGBDFrame(color.reshape(h, w, 3), depth.reshape(h, w), k, 0.0, path.stem, metadata)
+
+
+def _dephase(coord: npt.NDArray[np.float32]) -> tuple[npt.NDArray[np.float64], float]:
+    """Shift pixel coordinates by their common sub-pixel phase (circular mean of the fractions).
+
+    A sensor cloud stored flat lands on a regular grid; with its true centre at x.5 plain rounding
+    puts half the points on ties, two per pixel and holes between (87 k of 195 k pixels of an mOSD scene).
+    """
+    angle = 2.0 * np.pi * coord.astype(np.float64)
+    phase = float(np.arctan2(np.sin(angle).mean(), np.cos(angle).mean()) / (2.0 * np.pi))
+    return coord.astype(np.float64) - phase, phase
 
 
 def _to_frame(
