@@ -38,13 +38,12 @@ class View:
         """Keep the view up (after the verb's work is done, or as the verb), until Ctrl-C or SIGTERM."""
         print(f"{what}; Ctrl-C to quit", file=sys.stderr, flush=True)
         stop = threading.Event()
-        previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+        previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
         try:
             stop.wait()
-        except KeyboardInterrupt:
-            pass
         finally:
-            signal.signal(signal.SIGTERM, previous)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
 
 
 @contextlib.contextmanager

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
+import time
+import warnings
 from collections import Counter
 from pathlib import Path
 
@@ -11,9 +14,13 @@ import numpy as np
 import psutil
 import pytest
 import rerun as rr
+import zenoh
 from rerun.chunk import RrdReader
 
 from bridge import protocol
+from bridge.config import ZenohSettings
+from bridge.nodes.camera import CameraNode
+from bridge.nodes.vision import VisionNode
 from bridge.view.scene import SceneLogger, ViewConfig, track_color
 from bridge.view.server import ViewerServer
 from vision.frame import downscale, encode_frame
@@ -168,3 +175,38 @@ def test_the_viewer_listens_on_loopback_only() -> None:
     finally:
         server.close()
     assert not psutil.pid_exists(server.pid) or psutil.Process(server.pid).status() == psutil.STATUS_ZOMBIE
+
+
+@pytest.mark.slow
+def test_apprentice_view_joins_a_robot_running_elsewhere(tmp_path: Path, free_port: int) -> None:
+    """``apprentice view --connect`` in its own process, only listening to a camera and vision that
+    run here: it draws their frames and reports, and leaves cleanly on Ctrl-C."""
+    endpoint, saved = f"tcp/127.0.0.1:{free_port}", tmp_path / "remote.rrd"
+    with (
+        zenoh.open(ZenohSettings(listen=[endpoint], robot="viewed").to_zenoh()) as session,
+        CameraNode(session, "viewed", scene="synthetic:mug", rate_hz=10.0, downscale=2),
+        VisionNode(session, "viewed", features="handmade"),
+    ):
+        command = [sys.executable, "-m", "bridge.cli", "view", "--connect", endpoint, "--robot", "viewed"]
+        view = subprocess.Popen([*command, "--save", str(saved)], stderr=subprocess.PIPE, text=True)
+        assert view.stderr is not None
+        assert "viewing apprentice/viewed/**" in view.stderr.readline()
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and _rows_so_far(saved)["/world/segments"] < 3:
+            time.sleep(1.0)
+        view.send_signal(signal.SIGINT)
+        _, err = view.communicate(timeout=30)
+    assert view.returncode == 0, err
+    counts = rows(saved)
+    assert counts["/world/segments"] >= 3 and counts["/world/camera/objects"] >= 3
+    assert counts["/world/camera"] == 1
+
+
+def _rows_so_far(path: Path) -> Counter[str]:
+    """The rows of an .rrd still being written (none before its first complete message)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "no footer": it is still being written
+        try:
+            return rows(path)
+        except (OSError, ValueError):
+            return Counter()
