@@ -21,6 +21,27 @@ from bridge.node import RemoteError, request, wait_alive
 ROBOT = "memtest"
 BACKBONE = "test-backbone@0123"
 SERVE = [sys.executable, "-m", "bridge.cli", "-v", "serve", "--nodes", "memory"]
+# The same service, but a showing of "cup" stops inside its transaction (rows written, not committed)
+# and leaves a marker file: the test kills the node exactly there.
+HANGING_SERVE = [
+    sys.executable,
+    "-c",
+    """
+import sys, time
+from pathlib import Path
+import gwr.memory as gm
+marker, argv = Path(sys.argv[1]), sys.argv[2:]
+original = gm.PerceptualMemory._write_network
+def write_then_hang(self, db, label):
+    original(self, db, label)
+    if label == "cup":
+        marker.touch()
+        time.sleep(120)
+gm.PerceptualMemory._write_network = write_then_hang
+from bridge.cli import main
+sys.exit(main(argv))
+""",
+]
 
 
 def features(seed: int, centre: float, n: int = 30, dim: int = 64) -> dict:
@@ -39,9 +60,9 @@ class MemoryProcess:
         self.path, self.endpoint = path, endpoint
         self.proc: subprocess.Popen[bytes] | None = None
 
-    def start(self, client: zenoh.Session) -> None:
+    def start(self, client: zenoh.Session, command: list[str] = SERVE) -> None:
         self.proc = subprocess.Popen(
-            [*SERVE, "--memory", str(self.path), "--connect", self.endpoint, "--robot", ROBOT],
+            [*command, "--memory", str(self.path), "--connect", self.endpoint, "--robot", ROBOT],
             stderr=subprocess.PIPE,
         )
         assert wait_alive(client, ROBOT, "memory", timeout=60), "memory node did not come up"
@@ -128,25 +149,30 @@ def test_bad_learning_requests_get_error_replies(
 
 
 def test_kill_during_learning_keeps_earlier_knowledge(
-    client: tuple[zenoh.Session, str], memory: MemoryProcess
+    client: tuple[zenoh.Session, str], memory: MemoryProcess, tmp_path: Path
 ) -> None:
     session = client[0]
+    memory.stop()
+    marker = tmp_path / "inside-the-cup-transaction"
+    memory.start(session, [*HANGING_SERVE, str(marker), *SERVE[3:]])
     for i, label in enumerate(["mug", "bowl"]):
         ask(
             session,
             protocol.MEMORY_LEARN,
             {"label": label, "features": features(i, float(i)), "backbone": BACKBONE},
         )
-    big = {"label": "cup", "features": features(7, 2.0, n=20000), "backbone": BACKBONE}
-    session.get(protocol.key(ROBOT, protocol.MEMORY_LEARN), payload=protocol.dumps(big), timeout=30)
-    time.sleep(0.3)  # the long episode is under way (or just arriving): kill now
-    memory.kill()
+    cup = {"label": "cup", "features": features(7, 2.0), "backbone": BACKBONE}
+    session.get(protocol.key(ROBOT, protocol.MEMORY_LEARN), payload=protocol.dumps(cup), timeout=30)
+    deadline = time.monotonic() + 60
+    while not marker.exists():
+        assert time.monotonic() < deadline, "the cup episode never reached its transaction"
+        time.sleep(0.05)
+    memory.kill()  # the cup's rows are written, its transaction is not committed
 
     memory.start(session)
     labels = {item["label"] for item in ask(session, protocol.MEMORY_LABELS, {})["labels"]}
-    assert {"mug", "bowl"} <= labels
-    assert labels <= {"mug", "bowl", "cup"}
+    assert labels == {"mug", "bowl"}
     repeated = ask(
         session, protocol.MEMORY_LEARN, {"label": "cup", "features": features(8, 2.0), "backbone": BACKBONE}
     )
-    assert repeated["label"] == "cup"
+    assert repeated["label"] == "cup" and repeated["created"]
