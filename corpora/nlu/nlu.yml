@@ -123,6 +123,16 @@ nlu:
     - So let me describe this one in detail, since you will probably see it a lot in this kitchen and I do not want you to confuse it with the saucepans: it is a shiny stainless steel [tea kettle](object) with a black handle that stays cool, a short curved spout with a little flap that whistles loudly when the water boils, a dent on the left side from when I knocked it off the stove last winter, and a layer of white limescale inside that I really should clean with vinegar one of these days, and I fill it up several times a day, in the morning for coffee, in the afternoon for a pot of tea with my neighbour, and sometimes late at night for a hot water bottle when the heating is off, so it lives on the back left burner of the stove most of the time.
     - this is a small green glass [water bottle](object) that i take to the gym
     - ok this one is an old wooden [rolling pin](object) from my mum
+    - spatula
+    - a colander
+    - Toaster.
+    - the blender
+    - lamp
+    - Hammer.
+    - candle
+    - an umbrella
+    - wallet
+    - Sponge.
 
 - intent: confirm
   examples: |
@@ -459,6 +469,12 @@ nlu:
     - lorem ipsum dolor
     - what is the speed of light
     - walk the dog
+    - tell me about your day
+    - tell me about football
+    - tell me about the weather forecast
+    - talk to me about the news
+    - what about the weather tomorrow
+    - tell me about yourself
 
 - intent: thanks
   examples: |
