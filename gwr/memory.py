@@ -644,9 +644,9 @@ def _create(path: Path) -> None:
     """Make a new, empty memory whole: schema and format tag go into a temporary file that is then
     linked into place, so whatever lies at a memory's path was complete when it got there (a kill
     mid-creation leaves only the temporary file)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.new")
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         db = sqlite3.connect(temporary, isolation_level=None)
         try:
             db.execute("PRAGMA journal_mode = WAL").fetchone()
@@ -661,9 +661,11 @@ def _create(path: Path) -> None:
             os.link(temporary, path)
     except sqlite3.Error as error:
         raise _translate(path, error) from error
+    except OSError as error:  # no folder, no permission, or a file system without hard links
+        raise PerceptualMemoryError(f"cannot create a memory at {path}: {error}") from error
     finally:
         for leftover in ("", "-wal", "-shm"):
-            with contextlib.suppress(FileNotFoundError):
+            with contextlib.suppress(OSError):
                 os.unlink(f"{temporary}{leftover}")
 
 

@@ -455,3 +455,10 @@ def test_an_intact_wal_after_a_kill_is_no_loss(path: Path, tmp_path: Path) -> No
         _copy_while_open(memory, copy)
     with PerceptualMemory(copy / path.name, backbone="resnet18-test", dim=DIM) as reopened:
         assert [s.label for s in reopened.labels()] == ["mug", "cookies", "spoon", "bowl"]
+
+
+def test_a_memory_that_cannot_be_created_is_a_clear_error(tmp_path: Path) -> None:
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("x")
+    with pytest.raises(PerceptualMemoryError, match="cannot create"):
+        PerceptualMemory(blocker / "memory.sqlite", backbone="b", dim=DIM)
