@@ -57,7 +57,11 @@ PAYLOADS = st.one_of(
     JSON_VALUES.map(lambda v: json.dumps(v).encode()),
     st.dictionaries(st.sampled_from(FIELDS), JSON_VALUES, max_size=4).map(lambda d: json.dumps(d).encode()),
     st.binary(max_size=64).map(lambda tail: b"APRGBD01" + tail),  # a truncated frame
+    st.integers(1, 3000).map(lambda n: b'{"text":' + b"[" * n + b"]" * n + b"}"),  # deep nesting (F6)
 )
+
+
+ERRORS: list[protocol.ErrorEvent] = []  # every event the nodes reported while being fuzzed
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +82,12 @@ def robot(tmp_path_factory: pytest.TempPathFactory) -> Iterator[zenoh.Session]:
             node.start()
         for node in nodes:
             assert wait_alive(client, ROBOT, node.component, timeout=60)
+        reported = client.declare_subscriber(
+            protocol.key(ROBOT, protocol.ERRORS),
+            lambda s: ERRORS.append(protocol.ErrorEvent.parse(s.payload.to_bytes())),
+        )
         yield client
+        reported.undeclare()
         for node in reversed(nodes):
             node.close()
 
@@ -97,6 +106,8 @@ def test_no_message_kills_a_node(robot: zenoh.Session, relative: str, payload: b
     if relative in QUERYABLES:
         for reply in robot.get(key, payload=payload, timeout=10):
             assert reply.ok is not None or reply.err is not None
+            if reply.err is not None:  # a typed refusal, never a handler failing on the payload
+                assert protocol.reply_error(reply.err.payload.to_bytes())[0] != "internal"
     else:
         robot.put(key, payload)
 
@@ -107,3 +118,5 @@ def test_every_node_survived_the_fuzzing(robot: zenoh.Session) -> None:
     assert replies and replies[0].err is not None
     assert b"too_large" in replies[0].err.payload.to_bytes()
     alive(robot)
+    # every dropped message was a typed refusal, never a handler failing on it (F5/F6)
+    assert not [e for e in ERRORS if e.code == "internal"]
