@@ -73,7 +73,7 @@ class ViewConfig:
     depth_hz: float = 1.0  # depth images drawn per second, at most (raw 16-bit: 600 KB at 640x480)
     grid_columns: int = 160  # 3-D points: the depth image sampled on about this many columns
     plane_tolerance_m: float = 0.01  # a point this close to the support plane is drawn as the plane
-    history: int = 45  # recent frames and vision reports kept to cut out collected views (3 s at 15 Hz)
+    history: int = 15  # recent frames and vision reports kept to cut out collected views (1 s at 15 Hz)
     jpeg_quality: int = 80
 
 
