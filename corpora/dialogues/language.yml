@@ -15,21 +15,21 @@ dialogues:
     expect: {knowledge: [apple], state: idle}
 
   - name: thanks is answered politely, and a pending question is asked again
-    camera: synthetic:bowl
+    camera: synthetic:banana
     turns:
       - user: Thank you.
         robot: You're welcome!
-      - user: This is a bowl.
-        robot: Did you say bowl?
+      - user: This is a banana.
+        robot: Did you say banana?
       - user: Thanks!
         robot:
           - You're welcome!
-          - Did you say bowl?
+          - Did you say banana?
       - user: "Yes."
         robot:
-          - Ok, could you show me the bowl?
-          - I finished learning the bowl.
-    expect: {knowledge: [bowl], state: idle}
+          - Ok, could you show me the banana?
+          - I finished learning the banana.
+    expect: {knowledge: [banana], state: idle}
 
   - name: forgetting everything asks first and works on yes
     knowledge: [apple, banana]
