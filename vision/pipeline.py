@@ -252,42 +252,41 @@ class VisionPipeline:
 def _split_hands(
     reports: list[ObjectReport], seg: SegmentResult, gap: float, margin: float = 0.05
 ) -> tuple[list[ObjectReport], list[ObjectReport]]:
-    """(objects, hands): untracked pieces that reach in from beyond the table, are the rest of a cluster
-    a tracked object was held in, float above table and objects (more than ``gap``), or lie within
-    ``margin`` of a reaching piece, are the hand and arm; untracked pieces too small or too large to be
-    an object are neither (segmentation noise).
+    """(objects, hands): the untracked pieces the tracker counts as hand or arm are hands, not objects.
+
+    That is a piece reaching in from beyond the table or cut by the image border (the tracker starts no
+    track on either), the rest of a cluster a tracked object was held in (``attached``), a piece
+    floating more than ``gap`` above the table and every other cluster, or one within ``margin`` of a
+    reaching piece. Untracked pieces too small or too large to be an object are neither (noise).
     """
-    candidates = seg.candidates
-    arms = [c.points for c in candidates if Flag.REACHES_OUTSIDE in c.flags and len(c.points)]
-    arm = np.concatenate(arms) if arms else np.zeros((0, 3), np.float32)
+    reaching = {Flag.REACHES_OUTSIDE, Flag.TOUCHES_BORDER}
+    arms = [c for c in seg.candidates if c.flags & reaching and len(c.points)]
     objects: list[ObjectReport] = []
     hands: list[ObjectReport] = []
     for report in reports:
         if report.track_id is not None:
             objects.append(report)
             continue
-        if {Flag.TOO_SMALL.value, Flag.TOO_LARGE.value} & set(report.flags):
+        flags = set(report.flags)
+        if {Flag.TOO_SMALL.value, Flag.TOO_LARGE.value} & flags:
             continue
-        near = (
-            len(arm) and np.min(np.linalg.norm(arm - np.asarray(report.centroid, np.float32), axis=1)) < 0.25
-        )
-        hand = bool({Flag.REACHES_OUTSIDE.value, Flag.ATTACHED.value} & set(report.flags))
-        cand = next((c for c in candidates if c.mask is report.mask), None)
-        hand = hand or (cand is not None and not supported(cand, seg, gap))
-        (hands if hand or (near and _touches(report, candidates, arm, margin)) else objects).append(report)
+        cand = next((c for c in seg.candidates if c.mask is report.mask), None)
+        hand = bool({f.value for f in reaching | {Flag.ATTACHED}} & flags)
+        if cand is not None and not hand:
+            hand = not supported(cand, seg, gap) or any(
+                _near(cand.points, arm.points, margin) for arm in arms if arm is not cand
+            )
+        (hands if hand else objects).append(report)
     return objects, hands
 
 
-def _touches(
-    report: ObjectReport, candidates: list[Candidate], arm: npt.NDArray[np.float32], margin: float
-) -> bool:
-    """Whether the candidate behind an untracked report has a point within ``margin`` of the arm."""
+def _near(points: npt.NDArray[np.float32], other: npt.NDArray[np.float32], margin: float) -> bool:
+    """Whether some point lies within ``margin`` of some point of ``other``."""
     from scipy.spatial import cKDTree
 
-    cand = next((c for c in candidates if c.mask is report.mask), None)
-    if cand is None or not len(cand.points):
+    if not len(points):
         return False
-    dist, _ = cKDTree(arm).query(cand.points, k=1, distance_upper_bound=margin)
+    dist, _ = cKDTree(other).query(points, k=1, distance_upper_bound=margin)
     return bool(np.isfinite(dist).any())
 
 

@@ -70,6 +70,9 @@ class TrackerConfig:
     # A new object stands on the table or on another object: a cluster floating higher than this above
     # both (a hand coming in over the far edge, its arm still beyond the reach margin) starts no track.
     support_gap: float = 0.03
+    # An unmatched cluster lying mostly (half its voxels) this near a live track's points is a piece the
+    # segmenter split off that object (a mug's rim just put down), not a new object.
+    piece_radius: float = 0.02
     max_unexplained: float = 0.4  # share of a cluster's points the object's shape cannot explain
     max_unexplained_near_hand: float = 0.15  # the same when a hand reaches in next to the cluster
     min_cover: float = 0.85  # share of the shape's points a cluster covers for the object to be seen whole
@@ -175,7 +178,8 @@ class ParticleTracker:
             # Something reaching in (from outside the table or the view) is no new object, and neither is
             # a piece right next to it (the fingertips of a hand whose arm is a separate cluster).
             fresh = i not in matched and up is not None and not self._in_hand(cand, reaching)
-            if fresh and up is not None and supported(cand, result, self.config.support_gap):
+            fresh = fresh and supported(cand, result, self.config.support_gap)
+            if fresh and up is not None and not self._piece_of_track(cand, states):
                 states.append(self._start(cand, up, i))
         self._choose_focus(states)
         return sorted(states, key=lambda s: s.track_id)
@@ -414,6 +418,25 @@ class ParticleTracker:
             if track_id not in matches and i not in matches.values():
                 matches[track_id] = i
         return matches
+
+    def _piece_of_track(self, cand: Candidate, states: list[TrackState], share: float = 0.5) -> bool:
+        """Whether ``share`` of the cluster's voxels lie within ``piece_radius`` of a live track: of its
+        points this frame or of its last whole shape at the filtered pose."""
+        alive = {s.track_id: s for s in states if s.status is not TrackStatus.LOST}
+        for track_id, state in alive.items():
+            track = self._tracks.get(track_id)
+            shapes = [state.points]
+            if track is not None:
+                shapes.append(self._transformed(track, self._estimate(track), full=True))
+            near = np.zeros(len(cand.points), bool)
+            for shape in (s for s in shapes if len(s)):
+                dist, _ = cKDTree(shape).query(
+                    cand.points, k=1, distance_upper_bound=self.config.piece_radius
+                )
+                near |= np.isfinite(dist)
+            if len(cand.points) and near.mean() >= share:
+                return True
+        return False
 
     def _remember_hand(self, reaching: list[FloatArray]) -> None:
         """Keep a bounded subset of this frame's reaching voxels (an empty frame is remembered too)."""
