@@ -258,6 +258,8 @@ def _answer(manager: DialogueManager, truth: str) -> str | None:
         return "Yes." if manager.label == truth else "No."
     if state == machine.CONFIRMING_ALIAS:
         return "No."
+    if state == machine.DOUBTING_NAME:  # "Is it really a banana?": the taught name is the truth
+        return "Yes."
     return None
 
 
