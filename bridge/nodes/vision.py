@@ -93,6 +93,14 @@ class VisionNode(Node):
         # behind it (one request of 120 s must not keep "what is this?" waiting).
         self.serve(protocol.VISION_COLLECT, self._on_collect, concurrent=COLLECT_WORKERS)
 
+    def close(self) -> None:
+        """A collection still waiting ends ``failed`` first, so its request thread answers and ends
+        instead of outliving the node's session."""
+        with self._lock:
+            if self._collection is not None:
+                self._finish(self._collection, "failed")
+        super().close()
+
     # --- frames ---------------------------------------------------------------------------------
 
     def _on_frame(self, payload: Payload) -> None:
