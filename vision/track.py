@@ -173,13 +173,14 @@ class ParticleTracker:
             if states[-1].status is TrackStatus.LOST:
                 del self._tracks[track_id]
         matched = set(matches.values())
+        track_trees = self._track_trees(states)  # the tracks before this frame's new ones
         for i in usable:
             cand = result.candidates[i]
             # Something reaching in (from outside the table or the view) is no new object, and neither is
             # a piece right next to it (the fingertips of a hand whose arm is a separate cluster).
             fresh = i not in matched and up is not None and not self._in_hand(cand, reaching)
             fresh = fresh and supported(cand, result, self.config.support_gap)
-            if fresh and up is not None and not self._piece_of_track(cand, states):
+            if fresh and up is not None and not self._piece_of_track(cand, track_trees):
                 states.append(self._start(cand, up, i))
         self._choose_focus(states)
         return sorted(states, key=lambda s: s.track_id)
@@ -419,22 +420,29 @@ class ParticleTracker:
                 matches[track_id] = i
         return matches
 
-    def _piece_of_track(self, cand: Candidate, states: list[TrackState], share: float = 0.5) -> bool:
-        """Whether ``share`` of the cluster's voxels lie within ``piece_radius`` of a live track: of its
-        points this frame or of its last whole shape at the filtered pose."""
-        alive = {s.track_id: s for s in states if s.status is not TrackStatus.LOST}
-        for track_id, state in alive.items():
-            track = self._tracks.get(track_id)
+    def _track_trees(self, states: list[TrackState]) -> list[list[cKDTree]]:
+        """Per live track, k-d trees of its points this frame and of its last whole shape at its pose."""
+        out = []
+        for state in states:
+            if state.status is TrackStatus.LOST:
+                continue
             shapes = [state.points]
+            track = self._tracks.get(state.track_id)
             if track is not None:
                 shapes.append(self._transformed(track, self._estimate(track), full=True))
+            out.append([cKDTree(shape) for shape in shapes if len(shape)])
+        return out
+
+    def _piece_of_track(self, cand: Candidate, trees: list[list[cKDTree]], share: float = 0.5) -> bool:
+        """Whether ``share`` of the cluster's voxels lie within ``piece_radius`` of one live track."""
+        if not len(cand.points):
+            return False
+        for track in trees:
             near = np.zeros(len(cand.points), bool)
-            for shape in (s for s in shapes if len(s)):
-                dist, _ = cKDTree(shape).query(
-                    cand.points, k=1, distance_upper_bound=self.config.piece_radius
-                )
+            for tree in track:
+                dist, _ = tree.query(cand.points, k=1, distance_upper_bound=self.config.piece_radius)
                 near |= np.isfinite(dist)
-            if len(cand.points) and near.mean() >= share:
+            if near.mean() >= share:
                 return True
         return False
 
