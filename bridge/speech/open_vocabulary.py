@@ -2,14 +2,20 @@
 
 pocketsphinx with the NLU grammar is fast and exact on the sentences people say to the robot, but it
 forces any object name onto one of the labels it lists ("this is a spirit level" comes out as some
-known label, often with a high confidence). So:
+known label). Its calibrated confidence is the probability that the utterance is *in the grammar and
+heard right*, so it is the router:
 
-* a complete grammar sentence with **no object name** ("what is this", "yes", "forget everything"),
-  heard with confidence >= ``accept``, is taken as it is: commands stay fast and exact;
-* everything else — a sentence naming an object, the n-best rescue, the LM fallback, a low confidence —
-  is transcribed again by Whisper, biased towards the known labels (``hotwords``). When Whisper and
-  the grammar heard the same sentence with a similar name ("this is a tea kettle" / "this is a tea
-  cattle"), the grammar's known spelling wins; otherwise Whisper's words do.
+* a complete grammar sentence heard with confidence >= ``accept`` ("what is this", "yes", "this is a
+  mug") is taken as it is: commands and known names stay fast and exact;
+* everything else — a name the grammar does not list (measured: 57 of 60 new names scored < 0.5), the
+  n-best rescue, the LM fallback, any low confidence — is transcribed again by Whisper, biased towards
+  the known labels (``hotwords``). When Whisper and the grammar heard the same sentence with a similar
+  name ("this is a tea kettle" / "this is a tea cattle"), the grammar's known spelling wins; otherwise
+  Whisper's words do.
+
+Measured (docs/SPEECH.md): sending every sentence that names an object to Whisper, as first built, cost
+in-grammar word accuracy (0.833 -> 0.72: Whisper tiny hears espeak's "box of cookies" as "mark some
+cookies") for 0.55 instead of 0.50 new names right.
 
 The confidence of the result is the grammar's calibrated one or Whisper's (bridge.speech.whisper), on
 the same scale, so the dialogue's one "please repeat" threshold covers both engines.
@@ -67,11 +73,8 @@ class OpenVocabularyRecognizer:
         return _reconciled(heard, second, self.grammar.labels)
 
     def _is_command(self, heard: Transcript) -> bool:
-        return (
-            heard.search == "grammar"
-            and heard.confidence >= self.accept
-            and _label_span(heard.text, self.grammar.labels) is None
-        )
+        """A grammar sentence the calibrated confidence says was heard right: no second opinion."""
+        return heard.search == "grammar" and heard.confidence >= self.accept
 
 
 def _reconciled(heard: Transcript, second: WhisperResult, labels: tuple[str, ...]) -> Transcript:
