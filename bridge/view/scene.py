@@ -249,7 +249,8 @@ class SceneLogger:
         if report.plane is not None:
             plane = _near_plane(points, report.plane.coefficients, self.config.plane_tolerance_m)
             plane &= valid & ~segmented
-        self.stream.log("world/plane", rr.Points3D(points[plane], colors=GREY, radii=0.002))
+        plane[1::2, :] = plane[:, 1::2] = False  # the table on half the grid: a quarter of its points
+        self.stream.log("world/plane", rr.Points3D(points[plane], colors=GREY, radii=0.004))
 
     def _draw_learning_mask(self, report: VisionObjects) -> None:
         focus = next((o for o in report.objects if _is_focus(o, report.focus)), None)
