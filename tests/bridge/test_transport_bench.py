@@ -10,9 +10,8 @@ from bridge.benchmarks import transport
 def test_frames_and_control_messages_cross_processes_without_control_loss() -> None:
     parser = argparse.ArgumentParser()
     transport.add_arguments(parser)
-    args = parser.parse_args(
-        ["--seconds", "1", "--rate", "15", "--variants", "bytes,shm", "--no-max-rate", "--episodes", "0"]
-    )
+    quick = ["--seconds", "1", "--rate", "15", "--variants", "bytes,shm", "--no-max-rate", "--episodes", "0"]
+    args = parser.parse_args([*quick, "--no-view-runs"])  # tests/bridge/test_view.py covers the view runs
     result = transport.run(args)
     assert {"frame_latency_ms_p50", "frame_latency_ms_p95", "frame_rate_hz", "learn_episode_s"} <= set(result)
     assert result["learn_episode_s"] is None and result["control_lost"] == 0
