@@ -21,6 +21,7 @@ from nlu import canonical_label, corpus
 log = logging.getLogger(__name__)
 
 SLOT = "<object>"
+MAX_WORDS = 25  # longer NLU examples are descriptions, left out of the grammar
 _SLOT_A, _SLOT_AN = "<object_a>", "<object_an>"
 _NOT_WORD = re.compile(r"[^a-z' ]+")
 
@@ -50,7 +51,8 @@ class Grammar:
             examples = corpus.load(Path(nlu_path))
         except corpus.CorpusError as exc:
             raise GrammarError(f"cannot read NLU data: {exc}") from None
-        sentences = [corpus.with_slot(ex, SLOT) for ex in examples]
+        # Nobody says a long description word for word: such examples train the NLU, not the grammar.
+        sentences = [s for ex in examples if len((s := corpus.with_slot(ex, SLOT)).split()) <= MAX_WORDS]
         found_labels = [name for ex in examples for name in corpus.objects(ex)]
         return cls.build(sentences, [*found_labels, *labels])
 
