@@ -3,6 +3,7 @@ typed error, no request can hold vision, a spoofed liveliness token is no outage
 
 from __future__ import annotations
 
+import contextlib
 import queue
 import threading
 from collections.abc import Iterator
@@ -43,11 +44,22 @@ class Robot:
             lines.append(self.said.get(timeout=timeout))
         return lines
 
-    def error_on(self, relative: str, timeout: float = 10.0) -> protocol.ErrorEvent:
-        while True:
-            event = self.errors.get(timeout=timeout)
-            if event.key == relative and event.component == "dialogue":
-                return event
+    def refusal(self, relative: str, payload: bytes, tries: int = 30) -> protocol.ErrorEvent:
+        """The dialogue's error event for ``payload`` on ``relative``, sent again each second: the
+        dialogue keeps only the newest vision/objects, so a real frame may overtake a bad one."""
+        with contextlib.suppress(queue.Empty):  # the events of an earlier case's resent copies
+            while True:
+                self.errors.get(timeout=1.5)
+        for _ in range(tries):
+            self.client.put(self.key(relative), payload)
+            try:
+                while True:
+                    event = self.errors.get(timeout=1.0)
+                    if event.key == relative and event.component == "dialogue":
+                        return event
+            except queue.Empty:
+                continue
+        raise AssertionError(f"no error event for the bad {relative} message")
 
 
 @pytest.fixture(scope="module")
@@ -106,8 +118,7 @@ def test_the_dialogue_refuses_bad_vision_messages_with_a_typed_error(
     robot: Robot, relative: str, payload: bytes, code: str
 ) -> None:
     """F5/F6: NaN, 1 MB, missing fields and wrong types used to be accepted or reported ``internal``."""
-    robot.client.put(robot.key(relative), payload)
-    assert robot.error_on(relative).code == code
+    assert robot.refusal(relative, payload).code == code
 
 
 @pytest.mark.slow
