@@ -35,6 +35,7 @@ def test_looped_showing_keeps_one_track() -> None:
             ids |= set(tracked)
             if len(tracked) > 1:
                 several.append((loop, i, tracked))
-        assert len(pipeline.tracker.track_ids) <= 1, f"tracks alive after loop {loop}: {pipeline.tracker.track_ids}"
+        alive = pipeline.tracker.track_ids
+        assert len(alive) <= 1, f"tracks alive after loop {loop}: {alive}"
     assert not several, f"frames with several tracked objects (loop, frame, ids): {several[:10]}"
     assert len(ids) <= 2, f"track ids over {LOOPS} loops: {sorted(ids)}"  # the mug, or it and one re-start
