@@ -70,7 +70,7 @@ class TrackerConfig:
     # A new object stands on the table or on another object: a cluster floating higher than this above
     # both (a hand coming in over the far edge, its arm still beyond the reach margin) starts no track.
     support_gap: float = 0.03
-    # An unmatched cluster lying mostly (half its voxels) this near a live track's points is a piece the
+    # An unmatched cluster with a third of its voxels this near a live track's points is a piece the
     # segmenter split off that object (a mug's rim just put down), not a new object.
     piece_radius: float = 0.02
     max_unexplained: float = 0.4  # share of a cluster's points the object's shape cannot explain
@@ -433,7 +433,7 @@ class ParticleTracker:
             out.append([cKDTree(shape) for shape in shapes if len(shape)])
         return out
 
-    def _piece_of_track(self, cand: Candidate, trees: list[list[cKDTree]], share: float = 0.5) -> bool:
+    def _piece_of_track(self, cand: Candidate, trees: list[list[cKDTree]], share: float = 0.3) -> bool:
         """Whether ``share`` of the cluster's voxels lie within ``piece_radius`` of one live track."""
         if not len(cand.points):
             return False
