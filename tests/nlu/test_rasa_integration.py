@@ -47,6 +47,10 @@ def test_served_on_loopback_with_a_cached_calibrated_model(rasa: RasaBackend) ->
         ("No, it's laundry detergent", "reject", "laundry detergent"),
         ("forget the stapler", "forget", "stapler"),
         ("", "out_of_scope", None),
+        ("thanks a lot", "thanks", None),
+        ("forget everything you know", "forget_all", None),
+        ("no, I said toaster", "reject", "toaster"),
+        ("it is an orange", "request_learn", "orange"),
     ],
 )
 def test_parse(rasa: RasaBackend, text: str, intent: str, entity: str | None) -> None:
@@ -57,7 +61,7 @@ def test_parse(rasa: RasaBackend, text: str, intent: str, entity: str | None) ->
 def test_quality_on_the_held_out_test_set(rasa: RasaBackend) -> None:
     report = score_backend(rasa, corpus.load(corpus.TEST_FILE))
     assert report.accuracy >= 0.95, report.errors
-    assert report.entity_exact_match >= 0.90, report.errors
+    assert report.entity_exact_match >= 0.95, report.errors
 
 
 def test_state_stays_in_the_state_directory(rasa: RasaBackend) -> None:
