@@ -171,7 +171,7 @@ class TwoStreamConfig:
     input_size: int = 224
     """Side the colour crop is resized to (the normals stream keeps its weights' 96 px)."""
     color_norm: InputNorm = "half"
-    color_weight: float = 0.5
+    color_weight: float = 0.7
     """Share of the colour stream after per-stream L2 normalisation (1: colour only, 0: normals only)."""
     normals_standardized: bool = True
     """Standardise the normals half with the statistics shipped in the resnet10 file."""

@@ -73,7 +73,7 @@ def add_corpus_arguments(parser: argparse.ArgumentParser) -> None:
         "--input-size", type=int, default=None, help="ResNet input side (default: the weights')"
     )
     parser.add_argument(
-        "--color-weight", type=float, default=None, help="lite0: share of the colour stream (default 0.5)"
+        "--color-weight", type=float, default=None, help="lite0: share of the colour stream (default 0.7)"
     )
     parser.add_argument(
         "--color-norm",

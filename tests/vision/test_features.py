@@ -381,12 +381,13 @@ def test_two_stream_extractor_streams_weights_and_identity() -> None:
     other = ex.extract_raw([FeatureInput(x.color, 255 - x.normals) for x in v])
     np.testing.assert_allclose(other[:, :LITE0_WIDTH], raw[:, :LITE0_WIDTH], rtol=1e-4, atol=1e-4)
     out = ex(v)
-    np.testing.assert_allclose(np.linalg.norm(out[:, :LITE0_WIDTH], axis=1), 0.5, rtol=1e-5)
-    np.testing.assert_allclose(np.linalg.norm(out[:, LITE0_WIDTH:], axis=1), 0.5, rtol=1e-5)
+    w = ex.config.color_weight
+    np.testing.assert_allclose(np.linalg.norm(out[:, :LITE0_WIDTH], axis=1), w, rtol=1e-5)
+    np.testing.assert_allclose(np.linalg.norm(out[:, LITE0_WIDTH:], axis=1), 1 - w, rtol=1e-5)
     colour_only = weigh_streams(raw, LITE0_WIDTH, 1.0)
     assert not colour_only[:, LITE0_WIDTH:].any()
     # the stream weight is part of the identity a memory records, the cache key is not
-    heavier = TwoStreamExtractor(TwoStreamConfig(color_weight=0.8, device="cpu"))
+    heavier = TwoStreamExtractor(TwoStreamConfig(color_weight=0.9, device="cpu"))
     assert heavier.identity != ex.identity and heavier.name == ex.name
     with pytest.raises(FeatureError, match="color_weight"):
         TwoStreamConfig(color_weight=1.5)
