@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 export RASA_TELEMETRY_ENABLED := false
 
-.PHONY: setup demo test lint typecheck pytest bench clean
+.PHONY: setup demo test test-fast lint typecheck pytest bench clean
 
 setup:
 	@bash scripts/setup.sh
@@ -22,6 +22,10 @@ pytest: setup
 	$(BIN)/python -m pytest -q
 
 test: lint typecheck pytest
+
+# The quick loop while working: no test that starts processes or a browser (`slow`).
+test-fast: setup
+	$(BIN)/python -m pytest -q -m "not slow"
 
 bench: setup
 	$(BIN)/apprentice bench all

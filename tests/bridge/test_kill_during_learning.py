@@ -26,6 +26,8 @@ from bridge.config import ZenohSettings
 from bridge.node import request, wait_alive
 from bridge.nodes.dialogue import DialogueNode
 
+pytestmark = pytest.mark.slow  # every test here starts processes
+
 ROBOT = "killtest"
 SERVE = [sys.executable, "-m", "bridge.cli", "serve", "--robot", ROBOT]
 DOWN = "Sorry, I can't do that right now: my {} is not working."

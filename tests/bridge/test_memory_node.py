@@ -18,6 +18,8 @@ from bridge import protocol
 from bridge.config import ZenohSettings
 from bridge.node import RemoteError, request, wait_alive
 
+pytestmark = pytest.mark.slow  # every test here starts processes
+
 ROBOT = "memtest"
 BACKBONE = "test-backbone@0123"
 SERVE = [sys.executable, "-m", "bridge.cli", "-v", "serve", "--nodes", "memory"]

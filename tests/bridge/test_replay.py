@@ -7,8 +7,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from vision.recording import SessionWriter
 from vision.synthetic import render_showing
+
+pytestmark = pytest.mark.slow  # every test here starts processes
 
 GREETING = "Hello! Show me an object and ask me what it is, or tell me its name."
 

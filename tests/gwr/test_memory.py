@@ -160,6 +160,7 @@ def _replay(episodes: list[tuple[str, int, int]]) -> Learner:
     return learner
 
 
+@pytest.mark.slow
 def test_sigkill_in_the_middle_of_a_transaction_keeps_the_last_commit(path: Path) -> None:
     child = _spawn(path, "block")
     try:
@@ -183,6 +184,7 @@ def test_sigkill_in_the_middle_of_a_transaction_keeps_the_last_commit(path: Path
         assert memory.learner.episodes("mug") == 2
 
 
+@pytest.mark.slow
 def test_sigkill_at_an_arbitrary_moment_leaves_a_loadable_consistent_memory(path: Path) -> None:
     child = _spawn(path, "loop")
     committed = 0

@@ -69,6 +69,7 @@ def test_label_image_keeps_the_first_owner() -> None:
     assert label_image([a, b], (3, 3)).tolist() == [[1, 1, 1], [2, 2, 2], [2, 2, 2]]
 
 
+@pytest.mark.slow
 def test_eval_segmentation_cli_on_mosd(tmp_path: Path) -> None:
     """Two real scenes (separate boxes; a box standing on a box) and a file without labels."""
     scenes = [MOSD / "learn0.pcd", MOSD / "learn17.pcd"]

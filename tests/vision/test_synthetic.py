@@ -273,6 +273,7 @@ def test_corpus_generation_is_cached(tmp_path: Path) -> None:
     assert generate(tmp_path, plan)["showings_reused"] == 3
 
 
+@pytest.mark.slow
 def test_corpus_cli_lists_and_refuses_unknown_categories() -> None:
     """The ``apprentice corpus`` verb (run as a process: tests of vision never import the bridge)."""
     run = [sys.executable, "-m", "bridge.cli", "corpus"]
