@@ -95,10 +95,10 @@ class LearnerConfig:
     unknown_threshold: float = 1.1
     """Open set: answer *unknown* when the fused distance to the nearest class exceeds this multiple of
     that class's mean showing distance (see ``Learner``). Measured default: docs/LEARNING.md."""
-    prior_scale: float = 0.6
-    """Showing distance assumed while no class has been shown twice (normalised units): the measured
-    median showing distance of the default features, 0.52 on COIL-100 and 0.68 on the renders
-    (docs/LEARNING.md; 1.1 before issue 12 made every object "known" while all were shown once)."""
+    prior_scale: float = 1.1
+    """Showing distance assumed while no class has been shown twice (normalised units). The default
+    features' measured median showing distance is 0.52 (COIL-100) / 0.68 (renders), but 0.6 here made
+    the demo's second mug unknown and left its detergent "mug" (docs/LEARNING.md): kept at 1.1."""
     prior_weight: float = 1.0
     """How many showings the cross-class prior is worth when shrinking a young class's scale."""
     fit_floor: float = 1.0
