@@ -97,7 +97,13 @@ class Robot:
         self.hear(f"Did you say {label}?")
         self.say("Yes.")
         self.hear(f"Ok, could you show me the {label}?")
-        self.hear(f"I finished learning the {label}.")
+        finished = f"I finished learning the {label}."
+        line = self.heard.get(timeout=60.0)
+        if line.startswith("I thought this was the") and line.endswith(f"Is it really a {label}?"):
+            self.say("Yes.")  # the robot took it for the other known object: the teacher insists
+            self.hear(finished)
+        else:
+            assert line == finished, f"expected {finished!r}, heard {line!r}"
 
     def quiet(self, seconds: float = 1.0) -> None:
         """Until the robot has said nothing for ``seconds`` (what follows starts afresh)."""
