@@ -216,6 +216,6 @@ def test_the_transport_bench_measures_the_view_overhead() -> None:
     """``apprentice bench transport``'s view_overhead runs (figures are the benchmark's, not checked)."""
     from bridge.benchmarks import transport
 
-    overhead = transport.view_overhead(15.0, 1.0)
+    overhead = transport.view_overhead(15.0, 3.0)
     assert overhead["with"]["frames_drawn"] > 0 and overhead["without"]["delivered_hz"] > 0
     assert overhead["draw_ms"]["drawn_p50"] > 0 and overhead["with"]["viewer_server_cpu_s_per_s"] is not None
