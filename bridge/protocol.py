@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from vision.frame import FrameDecodeError, RGBDFrame, decode_frame
+from vision.sources.spec import EMPTY_SCENE
 
 if TYPE_CHECKING:
     from vision.pipeline import FrameResult
@@ -758,7 +759,7 @@ class SceneRequest(Message):
     KIND: ClassVar[str] = "request"
     scene: str
     frames: int | None = None
-    then: str = "synthetic:empty"
+    then: str = EMPTY_SCENE
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {"scene": self.scene}
@@ -769,7 +770,7 @@ class SceneRequest(Message):
     @classmethod
     def from_json(cls, obj: dict[str, Any]) -> SceneRequest:
         f = Fields(CAMERA_SCENE, obj)
-        scene, then = f.text("scene", limit=4 * KIB), f.text("then", limit=4 * KIB, default="synthetic:empty")
+        scene, then = f.text("scene", limit=4 * KIB), f.text("then", limit=4 * KIB, default=EMPTY_SCENE)
         if not scene or not then:
             raise f.bad("scene", "must be a source spec")
         frames = None if obj.get("frames") is None else f.integer("frames", low=1, high=MAX_SHOWN_FRAMES)

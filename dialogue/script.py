@@ -33,7 +33,12 @@ class ScriptError(ValueError):
 
 @dataclass(frozen=True)
 class CameraSource:
-    """What the camera sees: ``synthetic:CATEGORY[/INSTANCE][@SESSION]``, ``pcd:PATH`` or ``replay:FILE``."""
+    """What the camera sees: ``synthetic:CATEGORY[/INSTANCE][@SESSION]``, ``pcd:PATH`` or ``replay:FILE``.
+
+    The camera-spec grammar is vision's (``vision.sources.spec``), which this library may not import: this is
+    the subset a script may name and the simulation reads, and tests/test_vocabulary.py holds it to vision's
+    (same specs accepted, same canonical ``str``). The bridge hands ``str(source)`` to the camera node.
+    """
 
     kind: str
     category: str | None = None
@@ -48,8 +53,8 @@ class CameraSource:
     def __str__(self) -> str:
         if self.kind != "synthetic":
             return f"{self.kind}:{self.path}"
-        if self.empty:
-            return "synthetic:empty"
+        if self.empty and self.instance == 1:
+            return "synthetic:empty" if self.session == 1 else f"synthetic:empty@{self.session}"
         return f"synthetic:{self.category}/{self.instance}@{self.session}"
 
     @classmethod

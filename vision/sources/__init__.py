@@ -11,7 +11,8 @@
 ========================================  ====================================================
 
 Options go to the source's constructor (for instance ``n_frames=60`` for synthetic, ``color_topic=``
-for rosbag); an unknown option or spec is a :class:`SourceError` that says what is accepted.
+for rosbag); an unknown option or spec is a :class:`SourceError` that says what is accepted. The grammar
+of the spec strings has one owner, :mod:`vision.sources.spec`.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from collections.abc import Callable
 from typing import Any
 
 from vision.sources.base import Source, SourceError
+from vision.sources.spec import split_spec
 
 __all__ = ["SCHEMES", "Source", "SourceError", "open_source"]
 
@@ -92,7 +94,5 @@ def _build(cls: type[Source], rest: str, options: dict[str, Any], scheme: str) -
 
 def open_source(spec: str, **options: Any) -> Source:
     """Open the source a spec string names (see the module docstring)."""
-    scheme, _, rest = spec.partition(":")
-    if scheme not in SCHEMES:
-        raise SourceError(f"unknown source {spec!r}; use one of {', '.join(s + ':' for s in SCHEMES)}")
+    scheme, rest = split_spec(spec)
     return SCHEMES[scheme](rest, options)

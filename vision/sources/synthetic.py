@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterator
 
 from vision.frame import RGBDFrame
 from vision.sources.base import Source, SourceError
+from vision.sources.spec import SyntheticSpec
 from vision.synthetic import CatalogError, ShowingConfig, iter_showing, load_catalog
 from vision.synthetic.scene import load_session
-
-_SPEC = re.compile(r"^(?P<category>[a-z0-9_]+)(?:/(?P<instance>\d+))?(?:@(?P<session>\d+))?$")
 
 
 class SyntheticSource(Source):
@@ -34,19 +32,12 @@ class SyntheticSource(Source):
                 catalog.category(category).instance(instance)
             load_session(catalog, session)
         except CatalogError as exc:
-            raise SourceError(f"synthetic:{category}/{instance}@{session}: {exc}") from None
+            raise SourceError(f"{SyntheticSpec(category, instance, session)}: {exc}") from None
 
     @classmethod
     def from_spec(cls, spec: str, **options: object) -> SyntheticSource:
-        match = _SPEC.match(spec)
-        if not match:
-            raise SourceError(f"synthetic:{spec}: expected synthetic:CATEGORY[/INSTANCE][@SESSION]")
-        return cls(
-            match["category"],
-            int(match["instance"] or 1),
-            int(match["session"] or 1),
-            **options,  # type: ignore[arg-type]
-        )
+        parsed = SyntheticSpec.parse(spec)
+        return cls(parsed.category, parsed.instance, parsed.session, **options)  # type: ignore[arg-type]
 
     def frames(self) -> Iterator[RGBDFrame]:
         seed, offset = self.seed, 0.0
