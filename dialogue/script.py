@@ -11,6 +11,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import yaml
@@ -23,6 +24,11 @@ SCRIPT_KEYS = frozenset({"name", "settings", "knowledge", "camera", "turns", "ex
 TURN_KEYS = frozenset({"user", "robot", "show", "nlu", "wait", "confidence"})
 NLU_KEYS = frozenset({"intent", "entity", "confidence"})
 EXPECT_KEYS = frozenset({"knowledge", "aliases", "state"})
+# The settings of the world that runs a script (simulated or the bridge's), beside DialogueConfig's fields:
+# name -> type. Owned here; both worlds read them through Script.checked_world_settings().
+WORLD_SETTINGS: Mapping[str, type] = MappingProxyType(
+    {"open_set": bool, "showing_frames": int, "similarity": bool}
+)
 _SYNTHETIC = re.compile(r"^(?P<category>[a-z0-9_ ]+?)(?:/(?P<instance>\d+))?(?:@(?P<session>\d+))?$")
 EMPTY = "empty"
 
@@ -152,6 +158,23 @@ class Script:
     def world_settings(self) -> dict[str, Any]:
         """Settings for the components (learner, perception); the world that runs the script checks them."""
         return {k: v for k, v in self.settings.items() if k not in DialogueConfig.field_names()}
+
+    def checked_world_settings(self) -> dict[str, Any]:
+        """The world settings, each known and of its type (``showing_frames`` >= 1); else ScriptError."""
+        settings = self.world_settings
+        where = f"{self.path} ({self.name})"
+        unknown = sorted(set(settings) - set(WORLD_SETTINGS))
+        if unknown:
+            raise ScriptError(
+                f"{where}: unknown world setting(s) {unknown} (known: {', '.join(WORLD_SETTINGS)})"
+            )
+        for name, value in settings.items():
+            kind = WORLD_SETTINGS[name]
+            if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+                raise ScriptError(f"{where}: setting {name!r} must be of type {kind.__name__}, got {value!r}")
+        if settings.get("showing_frames", 1) < 1:
+            raise ScriptError(f"{where}: showing_frames must be a whole number of frames >= 1")
+        return settings
 
     def config(self, base: DialogueConfig | None = None) -> DialogueConfig:
         return (base or DialogueConfig()).replace(self.dialogue_settings)
