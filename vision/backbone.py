@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from vision.depth_noise import KINECT
 from vision.features import (
     IMAGENET_MEAN,
     IMAGENET_STD,
@@ -111,9 +112,9 @@ def frame_view(frame: RGBDFrame) -> FeatureInput | None:
 
 def with_depth_noise(frame: RGBDFrame, rng: np.random.Generator, strength: float) -> RGBDFrame:
     """The frame with extra depth-sensor noise: axial Gaussian growing with z² (the Kinect model of
-    vision.synthetic.sensor, ``strength`` times stronger) and 3 % of the pixels dropped."""
+    vision.depth_noise, ``strength`` times stronger) and 3 % of the pixels dropped."""
     z = frame.depth.astype(np.float64)
-    sigma = strength * (0.0012 + 0.0019 * (z - 0.4) ** 2)
+    sigma = strength * KINECT.sigma(z)
     noisy = z + rng.normal(size=z.shape) * np.nan_to_num(sigma)
     noisy[rng.random(z.shape) < 0.03] = np.nan
     return dataclasses.replace(frame, depth=noisy.astype(np.float32))

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from vision.depth_noise import KINECT, DepthNoise
+
 F32 = npt.NDArray[np.float32]
 F64 = npt.NDArray[np.float64]
 Bool = npt.NDArray[np.bool_]
@@ -36,9 +38,9 @@ Bool = npt.NDArray[np.bool_]
 class SensorConfig:
     """Parameters of the sensor model; ``SensorConfig.ideal()`` switches every effect off."""
 
-    sigma_a: float = 0.0012
-    sigma_b: float = 0.0019
-    sigma_z0: float = 0.4
+    sigma_a: float = KINECT.a  # the depth-noise model of vision.depth_noise
+    sigma_b: float = KINECT.b
+    sigma_z0: float = KINECT.z0
     quantum: float = 0.001
     baseline: float = 0.075
     edge_jump: float = 0.02
@@ -61,8 +63,7 @@ class SensorConfig:
 
     def sigma(self, z: F32 | F64 | float) -> F64:
         """Standard deviation (m) of the axial depth noise at distance ``z`` (m)."""
-        z = np.asarray(z, dtype=np.float64)
-        return self.sigma_a + self.sigma_b * (z - self.sigma_z0) ** 2
+        return DepthNoise(self.sigma_a, self.sigma_b, self.sigma_z0).sigma(z)
 
 
 @dataclass
