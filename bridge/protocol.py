@@ -51,6 +51,9 @@ ERRORS = "errors"
 ALIVE = "alive"
 
 COMPONENTS = ("camera", "vision", "memory", "nlu", "dialogue", "io")
+# What a session recording holds (bridge.recording): the frames and these JSON topics, one MCAP
+# channel each, named by the relative key.
+RECORDED_JSON_KEYS = (SPEECH_IN, SPEECH_OUT, DIALOGUE_STATE, VISION_OBJECTS, VISION_PROGRESS, ERRORS)
 
 KIB = 1024
 MIB = 1024 * KIB

@@ -17,26 +17,29 @@ from typing import Any
 import zenoh
 
 from bridge import protocol
-from vision.recording import JSON_KEYS, RecordingError, SessionWriter
+from vision.recording import Channels, RecordingError, SessionReader, SessionWriter
 
 log = logging.getLogger(__name__)
-RECORDED_JSON_KEYS = (
-    protocol.SPEECH_IN,
-    protocol.SPEECH_OUT,
-    protocol.DIALOGUE_STATE,
-    protocol.VISION_OBJECTS,
-    protocol.VISION_PROGRESS,
-    protocol.ERRORS,
-)
+RECORDED_JSON_KEYS = protocol.RECORDED_JSON_KEYS
 RECORDED_KEYS = (protocol.CAMERA_RGBD, *RECORDED_JSON_KEYS)
+CHANNELS = Channels(protocol.CAMERA_RGBD, RECORDED_JSON_KEYS)  # the MCAP channels: the relative keys
+
+
+def open_writer(path: str | Path, **options: Any) -> SessionWriter:
+    """A recording with the bus's channels (``options``: vision.recording.SessionWriter's)."""
+    return SessionWriter(path, channels=CHANNELS, **options)
+
+
+def open_reader(path: str | Path, strict: bool = False) -> SessionReader:
+    """A reader of the bus's channels: any other channel is skipped with a warning (strict: refused)."""
+    return SessionReader(path, strict=strict, channels=CHANNELS)
 
 
 class SessionRecorder:
     """Subscribes to the recorded keys of ``robot`` and streams them into ``path`` until closed."""
 
     def __init__(self, session: zenoh.Session, robot: str, path: Path, *, frames: bool = True) -> None:
-        extra = [k for k in RECORDED_JSON_KEYS if k not in JSON_KEYS]
-        self.writer = SessionWriter(path, extra_keys=extra)
+        self.writer = open_writer(path)
         self._lock = threading.Lock()
         self.counts: dict[str, int] = {}
         keys = RECORDED_KEYS if frames else RECORDED_JSON_KEYS

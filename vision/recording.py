@@ -1,21 +1,22 @@
-"""Teaching-session recordings in MCAP: frames, utterances and dialogue states, timestamped, streamed.
+"""Teaching-session recordings in MCAP: frames and JSON messages, timestamped, streamed.
 
-One MCAP channel per key expression, named by the relative key (``camera/rgbd``, ``speech/in``, ...),
-so a recording opens in standard MCAP tools (``mcap info``, Foxglove) and replays headless:
+One MCAP channel per stream, named by the caller (:class:`Channels`): the bridge names them after its
+bus keys (``bridge.recording.CHANNELS``: ``camera/rgbd``, ``speech/in``, ...), so a recording opens in
+standard MCAP tools (``mcap info``, Foxglove) and replays headless. This module knows encodings, not keys:
 
-``camera/rgbd``                 message encoding ``apprentice-rgbd``: the binary frame encoding of
-                                :mod:`vision.frame` (no schema; the encoding is documented there)
-``speech/in`` ``speech/out``    message encoding ``json`` with a JSON-Schema ``object`` schema
-``dialogue/state`` ``vision/objects`` ``vision/progress`` ``errors`` (and any ``extra_keys``) likewise
+the frame channel              message encoding ``apprentice-rgbd``: the binary frame encoding of
+                               :mod:`vision.frame` (no schema; the encoding is documented there)
+every other channel            message encoding ``json`` with a JSON-Schema ``object`` schema
 
 The payload bytes are stored exactly as given, so a replay publishes the very bytes that were recorded
 (bit-exact round trip). Writing goes through MCAP's chunked writer and reading through its non-seeking
 reader, one chunk in memory at a time: a 10-minute session at 15 Hz never has to fit in memory.
 
-Bad input: writing an unknown key or a payload that is not a valid frame / JSON object raises
-:class:`RecordingError`. Reading a channel this module does not know, or a frame that does not decode,
-skips that message with a warning (``strict=True`` raises instead); a truncated file yields everything
-before the damage, then warns (or raises when strict).
+Bad input: writing on a channel the writer was not opened with, or a payload that is not a valid frame /
+JSON object, raises :class:`RecordingError`. A reader opened with :class:`Channels` skips any other
+channel with a warning (``strict=True`` raises instead); one opened without reads every channel by its
+message encoding. A frame that does not decode is skipped with a warning; a truncated file yields
+everything before the damage, then warns (or raises when strict).
 """
 
 from __future__ import annotations
@@ -38,15 +39,34 @@ from vision.frame import DepthEncoding, FrameDecodeError, RGBDFrame, decode_fram
 
 log = logging.getLogger(__name__)
 
-FRAME_KEY = "camera/rgbd"
-JSON_KEYS = ("speech/in", "speech/out", "dialogue/state", "vision/objects", "vision/progress", "errors")
 FRAME_ENCODING = "apprentice-rgbd"
+JSON_ENCODING = "json"
 PROFILE = "apprentice"
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 
 
 class RecordingError(ValueError):
     """A recording cannot be written or read as asked; the message names the file and the problem."""
+
+
+@dataclass(frozen=True)
+class Channels:
+    """The channels of a recording: ``frames`` holds RGB-D frames, each of ``json`` JSON objects."""
+
+    frames: str
+    json: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.frames in self.json or len(set(self.json)) != len(self.json):
+            raise RecordingError(f"channel names must be distinct: {self.frames!r}, {self.json}")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return (self.frames, *self.json)
+
+    def with_json(self, names: Iterable[str]) -> Channels:
+        """These channels plus the JSON channels ``names`` (those already here are kept once)."""
+        return Channels(self.frames, (*self.json, *(n for n in names if n not in self.names)))
 
 
 @dataclass(frozen=True)
@@ -57,8 +77,14 @@ class Record:
     stamp: float
     payload: bytes
 
+    encoding: str = JSON_ENCODING
+
+    @property
+    def is_frame(self) -> bool:
+        return self.encoding == FRAME_ENCODING
+
     def frame(self) -> RGBDFrame:
-        """The payload of a ``camera/rgbd`` record as a frame (FrameDecodeError if it is not one)."""
+        """The payload of a frame record as a frame (FrameDecodeError if it is not one)."""
         return decode_frame(self.payload)
 
     def json(self) -> dict[str, Any]:
@@ -84,8 +110,9 @@ class SessionWriter:
         depth_encoding: DepthEncoding = "16UC1",
         compression: str = "zstd",
         chunk_size: int = 4 * 1024 * 1024,
-        extra_keys: Iterable[str] = (),
+        channels: Channels | None = None,
     ) -> None:
+        channels = _transitional_default(channels)
         if compression not in _COMPRESSION:
             raise RecordingError(
                 f"{path}: unknown compression {compression!r} (use {', '.join(_COMPRESSION)})"
@@ -101,20 +128,21 @@ class SessionWriter:
         self._channels: dict[str, int] = {}
         self._sequence = 0
         self._closed = False
-        self._channels[FRAME_KEY] = self._writer.register_channel(
-            FRAME_KEY, FRAME_ENCODING, 0, {"encoding": "vision/frame.py APRGBD01"}
+        self.channels = channels
+        self._channels[channels.frames] = self._writer.register_channel(
+            channels.frames, FRAME_ENCODING, 0, {"encoding": "vision/frame.py APRGBD01"}
         )
         schema = self._writer.register_schema("object", "jsonschema", json.dumps({"type": "object"}).encode())
-        for key in (*JSON_KEYS, *extra_keys):
-            self._channels[key] = self._writer.register_channel(key, "json", schema)
+        for key in channels.json:
+            self._channels[key] = self._writer.register_channel(key, JSON_ENCODING, schema)
 
     def write_frame(self, frame: RGBDFrame, stamp: float | None = None) -> None:
         """Record a frame (at its own stamp unless ``stamp`` is given)."""
         data = encode_frame(frame, self.depth_encoding)
-        self._add(FRAME_KEY, data, frame.stamp if stamp is None else stamp)
+        self._add(self.channels.frames, data, frame.stamp if stamp is None else stamp)
 
     def write_json(self, key: str, obj: dict[str, Any], stamp: float) -> None:
-        """Record a JSON object on ``key`` (for instance ``speech/in``)."""
+        """Record a JSON object on the channel ``key``."""
         if not isinstance(obj, dict):
             raise RecordingError(f"{self.path}: {key}: expected a JSON object, got {type(obj).__name__}")
         try:
@@ -126,7 +154,7 @@ class SessionWriter:
     def write(self, key: str, payload: bytes | bytearray | memoryview, stamp: float) -> None:
         """Record payload bytes exactly as received on ``key`` (what a bridge recorder does)."""
         data = bytes(payload)
-        if key == FRAME_KEY:
+        if key == self.channels.frames:
             try:
                 decode_frame(data)
             except FrameDecodeError as exc:
@@ -145,7 +173,7 @@ class SessionWriter:
             raise RecordingError(f"{self.path}: the recording is already closed")
         if key not in self._channels:
             known = ", ".join(self._channels)
-            raise RecordingError(f"{self.path}: unknown channel {key!r} (known: {known}; see extra_keys)")
+            raise RecordingError(f"{self.path}: unknown channel {key!r} (known: {known}; see Channels)")
         t = _nanos(stamp)
         self._writer.add_message(
             self._channels[key], log_time=t, data=data, publish_time=t, sequence=self._sequence
@@ -170,10 +198,10 @@ class SessionWriter:
 class SessionReader:
     """Streams the records of an MCAP session in file order; iterate it, or call :meth:`frames`."""
 
-    def __init__(self, path: str | Path, strict: bool = False, extra_keys: Iterable[str] = ()) -> None:
+    def __init__(self, path: str | Path, strict: bool = False, channels: Channels | None = None) -> None:
         self.path = Path(path)
         self.strict = strict
-        self.keys = {FRAME_KEY, *JSON_KEYS, *extra_keys}
+        self.channels = channels  # None: every channel, read by its message encoding
         self.skipped = 0
         if not self.path.is_file():
             raise RecordingError(f"{self.path}: no such recording")
@@ -201,25 +229,33 @@ class SessionReader:
 
     def frames(self) -> Iterator[RGBDFrame]:
         """The recorded frames, decoded (a frame that does not decode is skipped with a warning)."""
-        for record in self.records({FRAME_KEY}):
+        wanted = None if self.channels is None else {self.channels.frames}
+        for record in self.records(wanted):
+            if not record.is_frame:
+                continue
             try:
                 yield record.frame()
             except FrameDecodeError as exc:
                 self._problem(f"frame at {record.stamp:.3f} s: {exc}")
 
     def _check(self, topic: str, encoding: str, message: Any, warned: set[str]) -> Record | None:
-        if topic not in self.keys:
+        if self.channels is not None and topic not in self.channels.names:
             if topic not in warned:
                 warned.add(topic)
                 self._problem(f"unknown channel {topic!r}; its messages are skipped")
             self.skipped += 1
             return None
-        expected = FRAME_ENCODING if topic == FRAME_KEY else "json"
+        if self.channels is None:
+            expected = (
+                encoding if encoding in (FRAME_ENCODING, JSON_ENCODING) else f"{FRAME_ENCODING} or json"
+            )
+        else:
+            expected = FRAME_ENCODING if topic == self.channels.frames else JSON_ENCODING
         if encoding != expected:
             self._problem(f"channel {topic!r} has message encoding {encoding!r}, expected {expected!r}")
             self.skipped += 1
             return None
-        return Record(topic, message.log_time / 1e9, bytes(message.data))
+        return Record(topic, message.log_time / 1e9, bytes(message.data), encoding)
 
     def _problem(self, what: str) -> None:
         if self.strict:
@@ -231,6 +267,20 @@ class SessionReader:
         if self.strict:
             raise RecordingError(f"{self.path}: {what}") from None
         log.warning("%s: %s", self.path, what)
+
+
+# Transitional (issue 14): the channel names are the bus's, owned by bridge.protocol and named by
+# bridge.recording.CHANNELS. Until bridge/replay.py stops importing FRAME_KEY from here and
+# tests/bridge/test_replay.py opens its writer with channels (asked of helper E, notes/requests.md),
+# a writer opened without channels gets that layout. Remove with them.
+FRAME_KEY = "camera/rgbd"
+_TRANSITIONAL = Channels(
+    FRAME_KEY, ("speech/in", "speech/out", "dialogue/state", "vision/objects", "vision/progress", "errors")
+)
+
+
+def _transitional_default(channels: Channels | None) -> Channels:
+    return _TRANSITIONAL if channels is None else channels
 
 
 def summarize(path: str | Path) -> dict[str, Any]:

@@ -21,7 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
-    from vision.recording import SessionReader, SessionWriter
+    from bridge.protocol import CAMERA_RGBD
+    from vision.recording import Channels, SessionReader, SessionWriter
     from vision.synthetic import render_showing
 
     start = time.perf_counter()
@@ -33,7 +34,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.mcap"
         start = time.perf_counter()
-        with SessionWriter(path, compression=args.compression) as writer:
+        with SessionWriter(path, compression=args.compression, channels=Channels(CAMERA_RGBD)) as writer:
             for r in range(args.repeat):
                 for i, frame in enumerate(frames):
                     writer.write_frame(frame, stamp=(r * len(frames) + i) / 15.0)

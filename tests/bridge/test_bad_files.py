@@ -68,10 +68,10 @@ def test_a_damaged_recording_is_refused_with_the_reason(
 
 
 def test_a_recording_without_messages_is_refused(tmp_path: Path) -> None:
-    from vision.recording import SessionWriter
+    from bridge.recording import open_writer
 
     path = tmp_path / "nothing.mcap"
-    with SessionWriter(path):
+    with open_writer(path):
         pass
     with pytest.raises(BadRecordingError, match="no messages"):
         check_recording(path)

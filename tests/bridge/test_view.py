@@ -21,11 +21,11 @@ from bridge import protocol
 from bridge.config import ZenohSettings
 from bridge.nodes.camera import CameraNode
 from bridge.nodes.vision import VisionNode
+from bridge.recording import open_writer
 from bridge.view.scene import SceneLogger, ViewConfig, track_color
 from bridge.view.server import ViewerServer
 from vision.frame import downscale, encode_frame
 from vision.pipeline import VisionPipeline
-from vision.recording import SessionWriter
 from vision.synthetic import render_showing
 
 GREETING = "Hello! Show me an object and ask me what it is, or tell me its name."
@@ -61,7 +61,7 @@ def colours(path: Path, entity: str) -> set[tuple[int, int, int]]:
 def write_session(path: Path, frames: int = FRAMES, downscale_by: int = 1) -> None:
     """A short session: a mug on the table, the user greets and asks what the robot knows."""
     shown = [downscale(f, downscale_by) for f in render_showing("mug", 1, 1, n_frames=frames)]
-    with SessionWriter(path) as writer:
+    with open_writer(path) as writer:
         t = 100.0
         for frame in shown:
             frame.stamp = t

@@ -11,8 +11,11 @@ import pytest
 from mcap.writer import Writer
 
 from vision.frame import CameraIntrinsics, RGBDFrame, encode_frame
-from vision.recording import FRAME_KEY, RecordingError, SessionReader, SessionWriter, summarize
+from vision.recording import Channels, RecordingError, SessionReader, SessionWriter, summarize
 
+# vision.recording knows encodings, not keys: the caller names the channels (the bridge after its keys).
+CHANNELS = Channels("camera/rgbd", ("speech/in", "speech/out", "dialogue/state"))
+FRAME_KEY = CHANNELS.frames
 K = CameraIntrinsics(width=64, height=48, fx=50.0, fy=50.0, cx=31.5, cy=23.5)
 
 
@@ -31,7 +34,7 @@ def test_frames_and_utterances_round_trip_bit_exactly(tmp_path: Path, encoding: 
     frames = [_frame(rng, i / 15, quantised) for i in range(6)]
     said = {"text": "This is a box of cookies", "source": "asr", "confidence": 0.83, "stamp": 0.1}
     path = tmp_path / "session.mcap"
-    with SessionWriter(path, depth_encoding=encoding) as writer:  # type: ignore[arg-type]
+    with SessionWriter(path, depth_encoding=encoding, channels=CHANNELS) as writer:  # type: ignore[arg-type]
         for i, frame in enumerate(frames):
             writer.write_frame(frame)
             if i == 2:
@@ -56,7 +59,7 @@ def test_reading_streams_without_loading_the_file(tmp_path: Path) -> None:
     """Records come out before the reader has seen the end of the file (it is a generator)."""
     rng = np.random.default_rng(2)
     path = tmp_path / "long.mcap"
-    with SessionWriter(path, chunk_size=64 * 1024) as writer:
+    with SessionWriter(path, chunk_size=64 * 1024, channels=CHANNELS) as writer:
         for i in range(40):
             writer.write_frame(_frame(rng, i / 15, True))
     records = SessionReader(path).records()
@@ -66,7 +69,7 @@ def test_reading_streams_without_loading_the_file(tmp_path: Path) -> None:
 
 
 def test_writer_rejects_bad_input(tmp_path: Path) -> None:
-    with SessionWriter(tmp_path / "bad.mcap") as writer:
+    with SessionWriter(tmp_path / "bad.mcap", channels=CHANNELS) as writer:
         with pytest.raises(RecordingError, match="unknown channel 'memory/secret'"):
             writer.write_json("memory/secret", {"a": 1}, 0.0)
         with pytest.raises(RecordingError, match="camera/rgbd"):
@@ -102,14 +105,35 @@ def test_reader_skips_unknown_channels_and_bad_frames_with_warnings(
     path = tmp_path / "foreign.mcap"
     _foreign_recording(path, good[:-10])  # a frame ten bytes short
     with caplog.at_level(logging.WARNING):
-        keys = [r.key for r in SessionReader(path)]
-        frames = list(SessionReader(path).frames())
+        keys = [r.key for r in SessionReader(path, channels=CHANNELS)]
+        frames = list(SessionReader(path, channels=CHANNELS).frames())
     assert keys == [FRAME_KEY, "speech/in"]
     assert frames == []
     text = caplog.text
     assert "unknown channel 'robot/battery'" in text and "needs 6144 bytes" in text and str(path) in text
     with pytest.raises(RecordingError, match="unknown channel"):
-        list(SessionReader(path, strict=True))
+        list(SessionReader(path, strict=True, channels=CHANNELS))
+    # Without channels the reader takes every channel by its message encoding.
+    records = list(SessionReader(path))
+    assert [(r.key, r.is_frame) for r in records] == [
+        ("robot/battery", False),
+        (FRAME_KEY, True),
+        ("speech/in", False),
+    ]
+
+
+def test_channels_are_the_callers_and_distinct(tmp_path: Path) -> None:
+    rng = np.random.default_rng(5)
+    path = tmp_path / "named.mcap"
+    with SessionWriter(path, channels=Channels("eyes", ("ears",))) as writer:
+        writer.write_frame(_frame(rng, 0.0, True))
+        writer.write_json("ears", {"text": "hi"}, 0.1)
+        with pytest.raises(RecordingError, match="not JSON"):
+            writer.write("ears", encode_frame(_frame(rng, 0.2, True)), 0.2)
+    assert summarize(path)["messages"] == {"eyes": 1, "ears": 1}
+    assert len(list(SessionReader(path).frames())) == 1
+    with pytest.raises(RecordingError, match="distinct"):
+        Channels("eyes", ("eyes",))
 
 
 def test_truncated_file_yields_what_precedes_the_damage(
@@ -117,7 +141,7 @@ def test_truncated_file_yields_what_precedes_the_damage(
 ) -> None:
     rng = np.random.default_rng(4)
     path = tmp_path / "cut.mcap"
-    with SessionWriter(path, chunk_size=16 * 1024) as writer:
+    with SessionWriter(path, chunk_size=16 * 1024, channels=CHANNELS) as writer:
         for i in range(10):
             writer.write_frame(_frame(rng, i / 15, True))
     data = path.read_bytes()

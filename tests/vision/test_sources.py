@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from vision.frame import CameraIntrinsics, RGBDFrame
-from vision.recording import SessionWriter
+from vision.recording import Channels, SessionWriter
 from vision.sources import Source, SourceError, open_source
 from vision.synthetic import render_showing
 from vision.synthetic.corpus import CorpusPlan, generate, write_frame
@@ -142,7 +142,7 @@ def test_image_pairs_replay_with_intrinsics_and_masks(
 def test_replay_of_a_recording(tmp_path: Path) -> None:
     shown = list(open_source("synthetic:mug", n_frames=3))
     path = tmp_path / "session.mcap"
-    with SessionWriter(path) as writer:
+    with SessionWriter(path, channels=Channels("frames")) as writer:
         for frame in shown:
             writer.write_frame(frame)
     with open_source(f"replay:{path}") as source:
