@@ -73,6 +73,9 @@ class TrackerConfig:
     # An unmatched cluster with a third of its voxels this near a live track's points is a piece the
     # segmenter split off that object (a mug's rim just put down), not a new object.
     piece_radius: float = 0.02
+    # A track matched to no cluster with this share of its points this near other live tracks' points
+    # is one of them again (issue 17, F12): dropped.
+    duplicate_share: float = 0.6
     max_unexplained: float = 0.4  # share of a cluster's points the object's shape cannot explain
     max_unexplained_near_hand: float = 0.15  # the same when a hand reaches in next to the cluster
     min_cover: float = 0.85  # share of the shape's points a cluster covers for the object to be seen whole
@@ -172,6 +175,7 @@ class ParticleTracker:
             states.append(self._update(track, tree, scene, scene_colors, cand, cand_index, near_hand))
             if states[-1].status is TrackStatus.LOST:
                 del self._tracks[track_id]
+        self._drop_duplicates(states)
         matched = set(matches.values())
         track_trees = self._track_trees(states)  # the tracks before this frame's new ones
         for i in usable:
@@ -297,6 +301,15 @@ class ParticleTracker:
         clean = clean or (cand is not None and self._is_clean(track, cand, aligned, near_hand))
         evidence = cKDTree(cand.points) if cand is not None else tree
         whole = evidence is not None and self._covered(aligned, evidence) >= cfg.min_cover
+        if cand is not None and evidence is not None and not (clean and whole):
+            # The object jumped further than the ICP reaches (a looped showing starts again where the
+            # object stood first; a frame drop under load): the shape placed on the cluster instead.
+            # Taken only where it shows the object alone and whole there, so it re-anchors; otherwise
+            # the filter, which drifted off by then, stayed matched and never clean (issue 17, F12).
+            jumped = self._refine(before - before.mean(axis=0) + cand.points.mean(axis=0), cand.points)
+            seen_whole = self._covered(jumped, evidence) >= cfg.min_cover
+            if seen_whole and self._is_clean(track, cand, jumped, near_hand):
+                aligned, clean, whole = jumped, True, True
         colors: FloatArray | None = None
         if clean and cand is not None:
             points = cand.points
@@ -445,6 +458,31 @@ class ParticleTracker:
             if near.mean() >= share:
                 return True
         return False
+
+    def _drop_duplicates(self, states: list[TrackState]) -> None:
+        """A live track without a cluster whose points lie on another live track's is that object a
+        second time: dropped (reported lost once). It got there by following the object's points with
+        the ICP after losing its cluster (the object jumped away from a drifted filter, a new track
+        started there); matched to nothing, it stayed "visible" on the other's object for ever, two
+        tracks in front of one object (issue 17, F12). Matched tracks hold distinct clusters and stay;
+        of two unmatched ones the younger goes."""
+        live = [s for s in states if s.status is not TrackStatus.LOST and len(s.points)]
+        unmatched = [s for s in live if s.candidate is None]
+        unmatched.sort(key=lambda s: self._tracks[s.track_id].age)
+        for state in unmatched:
+            others = [o for o in live if o is not state]
+            if not others:
+                break
+            near = np.zeros(len(state.points), bool)
+            for other in others:
+                dist, _ = cKDTree(other.points).query(
+                    state.points, k=1, distance_upper_bound=self.config.piece_radius
+                )
+                near |= np.isfinite(dist)
+            if near.mean() >= self.config.duplicate_share:
+                state.status = TrackStatus.LOST
+                del self._tracks[state.track_id]
+                live.remove(state)
 
     def _remember_hand(self, reaching: list[FloatArray]) -> None:
         """Keep a bounded subset of this frame's reaching voxels (an empty frame is remembered too)."""
