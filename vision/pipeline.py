@@ -4,7 +4,8 @@
 object with its track id, pixel bbox, 3-D centroid, point count, flags, mask and whether it is being
 moved), which object is the focus (the one the user moves, or the only one) and, for that object, a
 :class:`~vision.preprocess.View` with its acceptance verdict. Bad input never raises: the result's
-status says what was wrong.
+status says what was wrong. A result goes out as the bus's ``vision/objects`` message
+(``bridge.protocol.VisionObjects.from_result``), the one serialisation of it; the CLI prints the same.
 """
 
 from __future__ import annotations
@@ -54,17 +55,6 @@ class ObjectReport:
     mask: BoolArray = field(repr=False)
     moving: bool = False  # a track being moved or just held up (TrackState.moving); never an untracked one
 
-    def to_json(self) -> dict[str, object]:
-        return {
-            "track_id": self.track_id,
-            "status": self.status,
-            "bbox": list(self.bbox),
-            "centroid": [round(c, 4) for c in self.centroid],
-            "point_count": self.point_count,
-            "flags": self.flags,
-            "moving": self.moving,
-        }
-
 
 @dataclass
 class FrameResult:
@@ -86,32 +76,6 @@ class FrameResult:
     @property
     def focus(self) -> ObjectReport | None:
         return next((o for o in self.objects if o.track_id is not None and o.track_id == self.focus_id), None)
-
-    def to_json(self) -> dict[str, object]:
-        plane = None
-        if self.plane is not None:
-            plane = {
-                "coefficients": [round(c, 5) for c in self.plane.coefficients],
-                "inliers": self.plane.inliers,
-            }
-        view = None
-        if self.view is not None:
-            view = {
-                "track_id": self.view.track_id,
-                "accepted": self.view.accepted,
-                "reason": self.view.reason,
-            }
-        return {
-            "stamp": self.stamp,
-            "status": self.status.value,
-            "message": self.message,
-            "notes": self.notes,
-            "plane": plane,
-            "objects": [o.to_json() for o in self.objects],
-            "focus_id": self.focus_id,
-            "view": view,
-            "hands": len(self.hands),
-        }
 
 
 class VisionPipeline:

@@ -150,9 +150,34 @@ def _track(args: argparse.Namespace) -> int:
         if frame is None:
             entries.append({"file": spec, "status": "error", "message": error})
             continue
-        entry = {"file": spec, "frame_id": frame.frame_id, **pipeline.process(frame).to_json()}
-        entries.append(entry)
+        entries.append({"file": spec, **_tracked(pipeline.process(frame), frame.frame_id)})
     return _report(entries, args.json)
+
+
+def _tracked(result: FrameResult, frame_id: str) -> dict[str, Any]:
+    """A processed frame as the bus's vision/objects message (masks left out: ``vision show`` draws them),
+    plus what only the CLI prints: the message, notes, the focus view's verdict and the hands seen."""
+    import dataclasses
+
+    from bridge.protocol import VisionObjects
+
+    message = VisionObjects.from_result(result, frame_id)
+    message = dataclasses.replace(
+        message, objects=tuple(dataclasses.replace(o, mask=None) for o in message.objects)
+    )
+    view = result.view
+    verdict = (
+        None
+        if view is None
+        else {"track_id": view.track_id, "accepted": view.accepted, "reason": view.reason}
+    )
+    return {
+        **message.to_json(),
+        "message": result.message,
+        "notes": result.notes,
+        "view": verdict,
+        "hands": len(result.hands),
+    }
 
 
 def _show(args: argparse.Namespace) -> int:

@@ -12,6 +12,7 @@ import pytest
 from test_segment import FLOOR, TABLE, render_scene
 from test_track import PUSHED_TO, pushed_by_a_hand
 
+from bridge.protocol import VisionObjects
 from vision.frame import CameraIntrinsics, RGBDFrame
 from vision.pipeline import FrameResult, VisionPipeline
 from vision.segment import SegmentStatus, segment
@@ -126,8 +127,8 @@ def test_the_report_says_which_object_is_being_moved() -> None:
     assert moving[:10] == [set()] * 10 and moving[12:26] == [{pushed}] * 14 and moving[-6:] == [set()] * 6
     assert not any(o.moving for r in results for o in r.objects if o.track_id is None)  # the hand
     assert all(r.focus_id == pushed for r in results[12:26])
-    message = json.loads(json.dumps(results[15].to_json()))["objects"]
-    assert [o["moving"] for o in message] == [o.moving for o in results[15].objects]
+    message = VisionObjects.parse(VisionObjects.from_result(results[15], "camera").encode()).objects
+    assert [o.moving for o in message] == [o.moving for o in results[15].objects]
 
 
 def test_bad_frames_give_typed_results() -> None:
@@ -142,7 +143,8 @@ def test_bad_frames_give_typed_results() -> None:
     assert result.status is SegmentStatus.EMPTY and result.objects == [] and result.view is None
     flat = dataclasses.replace(nan, depth=np.full((480, 640), 0.8, np.float32))  # a wall: no table
     assert pipeline.process(flat).status is SegmentStatus.NO_PLANE
-    assert json.dumps(pipeline.process(flat).to_json())
+    message = VisionObjects.from_result(pipeline.process(flat), "camera")  # the one serialisation
+    assert VisionObjects.parse(message.encode()) == message and message.status == "no_plane"
 
 
 def test_cli_segment_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
