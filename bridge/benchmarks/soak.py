@@ -8,8 +8,12 @@ are counted. A robot left on must not degrade (issue 17, F12: after a few minute
 track turned the answer into "I can see several objects"):
 
 * the same answer at the start and at the end;
-* the same number of tracked objects in the last minute as in the first (``tracks_start`` and
-  ``tracks_end`` are the most frequent counts in each, every count seen is listed);
+* the track count stable over the whole run, judged minute by minute: the expected count is the most
+  frequent one in the first minute (``tracks_start``), and in every minute (``windows``: frames
+  processed and the share of them with the expected count) at least 95 % of the processed frames
+  have it and vision processed frames at all. (The earlier rule compared the first and the last
+  minute only, and passed a 30-minute run with two tracks in 19,011 of its 26,977 frames.) Every
+  count seen is listed (``frames_by_tracks``);
 * process RSS growth below 10 % from the end of the warm-up to the end.
 
 ``--control-every S`` also sends a ``memory/labels`` request and an ``nlu/parse`` every S seconds and
@@ -36,7 +40,8 @@ ROBOT = "local"
 QUESTION = "what is this?"
 ANSWER_QUIET_S = 3.0  # the answer is complete once the robot has been silent this long
 ANSWER_TIMEOUT_S = 60.0
-WINDOW_S = 60.0  # the first and the last minute compared for the track count
+WINDOW_S = 60.0  # the track count is judged minute by minute
+MIN_EXPECTED_SHARE = 0.95  # of each minute's processed frames, with the expected track count
 RSS_GROWTH_LIMIT = 0.10
 
 
@@ -88,6 +93,10 @@ class _Watch:
     def _more_within(self, count: int, seconds: float) -> bool:
         """Whether a line beyond the first ``count`` comes within ``seconds`` (lock held)."""
         return self._changed.wait_for(lambda: len(self.lines) > count, seconds)
+
+    def samples(self) -> list[tuple[float, int]]:
+        with self._changed:
+            return list(self.tracks)
 
     def counts(self, start: float, end: float) -> Counter[int]:
         with self._changed:
@@ -190,6 +199,8 @@ def _silence(
     window = min(WINDOW_S, args.seconds / 2)
     begin, end = watch.counts(started, started + window), watch.counts(ended - window, ended)
     overall = watch.counts(started, ended)
+    expected = begin.most_common(1)[0][0] if begin else None
+    windows = track_windows(watch.samples(), started, ended, window, expected)
     growth = rss_end / rss_start - 1.0
     result = {
         "seconds": args.seconds,
@@ -199,15 +210,41 @@ def _silence(
         "same_answer": first == last,
         "frames_processed": sum(overall.values()),
         "processed_hz": round(sum(overall.values()) / max(ended - started, 1e-9), 2),
-        "tracks_start": begin.most_common(1)[0][0] if begin else None,
+        "tracks_start": expected,
         "tracks_end": end.most_common(1)[0][0] if end else None,
         "frames_by_tracks": {str(k): v for k, v in sorted(overall.items())},
+        "windows": windows,
+        "worst_window_share": min((w["share"] for w in windows), default=0.0),
         "rss_start_mb": round(rss_start / 2**20, 1),
         "rss_end_mb": round(rss_end / 2**20, 1),
         "rss_growth": round(growth, 4),
     }
     if args.control_every > 0:
         result.update(control_sent=sent, control_lost=sent - answered)
-    stable = result["tracks_start"] is not None and result["tracks_start"] == result["tracks_end"]
+    stable = tracks_stable(windows)
+    result["tracks_stable"] = stable
     result["passed"] = bool(first == last and first and stable and growth < RSS_GROWTH_LIMIT)
     return result
+
+
+def track_windows(
+    samples: list[tuple[float, int]], started: float, ended: float, window: float, expected: int | None
+) -> list[dict[str, Any]]:
+    """Per ``window`` seconds from ``started`` (the last one takes the rest, up to ``ended``): frames
+    processed and the share of them with ``expected`` tracked objects (0 where none was processed).
+    ``samples``: (time, tracked objects) of every processed frame."""
+    count = max(1, round((ended - started) / window))
+    out = []
+    for i in range(count):
+        begin = started + i * window
+        stop = ended if i == count - 1 else begin + window
+        counts = Counter(n for t, n in samples if begin <= t < stop)
+        frames = sum(counts.values())
+        share = counts[expected] / frames if frames and expected is not None else 0.0
+        out.append({"start_s": round(i * window, 1), "frames": frames, "share": round(share, 4)})
+    return out
+
+
+def tracks_stable(windows: list[dict[str, Any]]) -> bool:
+    """Every window processed frames and ``MIN_EXPECTED_SHARE`` of them had the expected count."""
+    return bool(windows) and all(w["frames"] > 0 and w["share"] >= MIN_EXPECTED_SHARE for w in windows)
