@@ -1,5 +1,7 @@
 """The update rules of two public Python GWRs, re-implemented as the peers of ``apprentice bench gwr``
-(bridge/benchmarks/gwr.py); kept in this library so that tests can hold them against gwr.network.
+(bridge/benchmarks/gwr.py): ``peers`` compares learning with them, and :class:`ParisiGWR` is the
+per-node loop baseline of ``speedup_vs_loop``. (The test oracle that applies *our* rules per node is
+tests/gwr/gwr_reference.py; these are the peers' rules, not ours.)
 
 Read, not copied (nothing is fetched at run time): the structure each peer pays for per input is
 what is reproduced, with the project's parameters so that all three learn the same thing.
@@ -39,6 +41,28 @@ class ParisiGWR:
     @property
     def num_nodes(self) -> int:
         return int(self.weights.shape[0])
+
+    def set_state(self, weights: np.ndarray, habn: np.ndarray, edges: np.ndarray) -> None:
+        """Start from a given network (``edges``: pairs of node indices), all edges of age 0."""
+        n = weights.shape[0]
+        self.weights = weights.astype(np.float64)
+        self.habn = habn.astype(np.float64)
+        self.edges = np.zeros((n, n))
+        self.ages = np.zeros((n, n))
+        for i, j in edges.tolist():
+            self.edges[i, j] = self.edges[j, i] = 1
+
+    def recognize(self, x: np.ndarray) -> int:
+        """The index of the best-matching node, found as gwr-tb does (one norm per node, a scan)."""
+        x64 = np.asarray(x, dtype=np.float64)
+        distances = np.zeros(self.num_nodes)
+        for i in range(self.num_nodes):
+            distances[i] = np.linalg.norm(self.weights[i] - x64)
+        return self._best_two(distances)[0]
+
+    def step(self, x: np.ndarray) -> None:
+        """One learning step on one sample (a network of at least two nodes)."""
+        self._step(np.asarray(x, dtype=np.float64))
 
     def train(self, data: np.ndarray) -> None:
         """One pass over ``data`` (a showing), then its end-of-pass and end-of-training pruning."""

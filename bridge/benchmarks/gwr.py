@@ -6,8 +6,8 @@ Figures (docs/LEARNING.md explains them):
   second (one step against a network of that size) and recognition queries per second (one view,
   and one 30-view showing) against all nodes of 10 classes stacked;
 * ``speedup_vs_loop``: the vectorised recognition against a plain per-node Python loop written like
-  the public gwr-tb implementation (``ReferenceGWR`` below), at the loop sizes; the learning speed-up
-  is ``speedup_vs_loop_learn``;
+  the public gwr-tb implementation (gwr/peers.py ``ParisiGWR``: its update rules and per-node loops),
+  at the loop sizes; the learning speed-up is ``speedup_vs_loop_learn``;
 * ``bandwidth_ratio``: node bytes scanned per second by one-view recognition on the largest size,
   over the bytes per second of a large numpy copy (read + write) measured in the same run;
 * ``showing_ms``: learning one 30-view showing into a network, features excluded;
@@ -21,7 +21,6 @@ Figures (docs/LEARNING.md explains them):
 from __future__ import annotations
 
 import argparse
-import heapq
 import math
 import sys
 import tempfile
@@ -36,109 +35,6 @@ NAME = "gwr"
 HELP = "GWR learning/recognition speed vs a per-node loop, memory bandwidth use, bytes per node"
 
 _CLASSES = 10
-
-
-class ReferenceGWR:
-    """A GWR written the way gwr-tb is: per-node Python loops, dense edge and age matrices, float64.
-
-    It applies the same rules in the same order as ``gwr.network.GWRNetwork`` (so the two can be
-    checked against each other) and serves as the benchmark's baseline.
-    """
-
-    def __init__(
-        self,
-        a_t: float = 0.85,
-        h_t: float = 0.1,
-        eps_b: float = 0.1,
-        eps_n: float = 0.01,
-        tau_b: float = 0.3,
-        tau_n: float = 0.1,
-        kappa: float = 1.05,
-        max_age: int = 600,
-    ) -> None:
-        self.a_t, self.h_t, self.eps_b, self.eps_n = a_t, h_t, eps_b, eps_n
-        self.tau_b, self.tau_n, self.kappa, self.max_age = tau_b, tau_n, kappa, max_age
-        self.weights = np.zeros((0, 0))
-        self.habn = np.zeros(0)
-        self.edges = np.zeros((0, 0))
-        self.ages = np.zeros((0, 0))
-
-    @property
-    def num_nodes(self) -> int:
-        return int(self.weights.shape[0])
-
-    def set_state(self, weights: np.ndarray, habn: np.ndarray, edges: np.ndarray) -> None:
-        n = weights.shape[0]
-        self.weights = weights.astype(np.float64)
-        self.habn = habn.astype(np.float64)
-        self.edges = np.zeros((n, n))
-        self.ages = np.zeros((n, n))
-        for i, j in edges.tolist():
-            self.edges[i, j] = self.edges[j, i] = 1
-
-    def find_bmus(self, x: np.ndarray) -> tuple[int, float, int]:
-        distances = np.zeros(self.num_nodes)
-        for i in range(self.num_nodes):
-            distances[i] = np.linalg.norm(self.weights[i] - x)
-        best = heapq.nsmallest(2, ((d, i) for i, d in enumerate(distances)))
-        return best[0][1], best[0][0], best[1][1]
-
-    def train(self, data: np.ndarray) -> None:
-        for x in np.asarray(data, dtype=np.float64):
-            self.step(x)
-
-    def step(self, x: np.ndarray) -> None:
-        if self.num_nodes < 2:
-            self._add_node(x)
-            return
-        b, d_b, s = self.find_bmus(x)
-        self._set_edge(b, s, 1)
-        if math.exp(-d_b) < self.a_t and self.habn[b] < self.h_t:
-            r = self._add_node((self.weights[b] + x) / 2.0)
-            self._set_edge(r, b, 1)
-            self._set_edge(r, s, 1)
-            self._set_edge(b, s, 0)
-        else:
-            self.weights[b] += self.eps_b * self.habn[b] * (x - self.weights[b])
-            for n in np.nonzero(self.edges[b])[0].tolist():
-                self.weights[n] += self.eps_n * self.habn[n] * (x - self.weights[n])
-        neighbours = np.nonzero(self.edges[b])[0]
-        for n in neighbours.tolist():
-            self.ages[b, n] += 1
-            self.ages[n, b] += 1
-        self.habn[b] += self.tau_b * (self.kappa * (1.0 - self.habn[b]) - 1.0)
-        for n in neighbours.tolist():
-            self.habn[n] += self.tau_n * (self.kappa * (1.0 - self.habn[n]) - 1.0)
-        for n in neighbours.tolist():
-            if self.ages[b, n] > self.max_age:
-                self._set_edge(b, n, 0)
-        self._remove_isolated(neighbours)
-
-    def recognize(self, x: np.ndarray) -> int:
-        b, _, _ = self.find_bmus(np.asarray(x, dtype=np.float64))
-        return b
-
-    def _add_node(self, weight: np.ndarray) -> int:
-        n = self.num_nodes
-        self.weights = (
-            np.concatenate([self.weights.reshape(n, -1), weight[None, :]]) if n else weight[None, :]
-        )
-        self.habn = np.append(self.habn, 1.0)
-        self.edges = np.pad(self.edges, ((0, 1), (0, 1)))
-        self.ages = np.pad(self.ages, ((0, 1), (0, 1)))
-        return n
-
-    def _set_edge(self, i: int, j: int, value: int) -> None:
-        self.edges[i, j] = self.edges[j, i] = value
-        self.ages[i, j] = self.ages[j, i] = 0
-
-    def _remove_isolated(self, candidates: np.ndarray) -> None:
-        for n in sorted(candidates.tolist(), reverse=True):
-            if not np.any(self.edges[n]):
-                self.weights = np.delete(self.weights, n, axis=0)
-                self.habn = np.delete(self.habn, n)
-                self.edges = np.delete(np.delete(self.edges, n, axis=0), n, axis=1)
-                self.ages = np.delete(np.delete(self.ages, n, axis=0), n, axis=1)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -296,11 +192,12 @@ def _best_time(action: Callable[[], object], budget: float, repeats: int = 20) -
 
 def _loop_comparison(rng: np.random.Generator, nodes: int, dim: int) -> dict[str, Any]:
     from gwr import GWRConfig, GWRNetwork, Learner, LearnerConfig, NetworkState
+    from gwr.peers import ParisiGWR
 
     weights = _unit_rows(rng, nodes, dim)
     habn = rng.uniform(0.05, 1.0, nodes).astype(np.float32)
     edges = np.stack([np.arange(nodes - 1), np.arange(1, nodes)], axis=1).astype(np.int32)
-    reference = ReferenceGWR()
+    reference = ParisiGWR()
     reference.set_state(weights, habn, edges)
     state = NetworkState(weights, habn, edges, np.zeros(nodes - 1, np.int32), nodes, nodes, 0.5 * nodes, 0.25)
     fast = GWRNetwork.from_state(state, GWRConfig())

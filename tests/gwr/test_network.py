@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 import pytest
+from gwr_reference import ReferenceGWR
 from scipy.spatial.distance import cdist
 
-from bridge.benchmarks.gwr import ReferenceGWR
 from gwr.config import GWRConfig
 from gwr.network import GWRNetwork, NetworkState, merge_networks, pairwise_distances
 
