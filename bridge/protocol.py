@@ -25,6 +25,7 @@ from vision.frame import FrameDecodeError, RGBDFrame, decode_frame
 from vision.sources.spec import EMPTY_SCENE
 
 if TYPE_CHECKING:
+    from dialogue.ports import StateChange
     from vision.pipeline import FrameResult
 
 PREFIX = "apprentice"
@@ -1137,6 +1138,20 @@ class DialogueState(Message):
     total: int = 0
     stamp: float = 0.0
     details: tuple[tuple[str, str], ...] = ()
+
+    @classmethod
+    def from_change(cls, change: StateChange) -> DialogueState:
+        """The message of a dialogue manager's state change: the one mapping of StateChange to the bus."""
+        return cls(
+            state=change.state,
+            previous=change.previous,
+            trigger=change.trigger,
+            label=change.label,
+            collected=change.collected,
+            total=change.total,
+            stamp=change.stamp,
+            details=tuple((str(k), str(v)) for k, v in change.details.items()),
+        )
 
     def to_json(self) -> dict[str, Any]:
         return {

@@ -104,6 +104,18 @@ def _refused(cls: type[protocol.Message], payload: Any) -> protocol.ProtocolErro
     return refused.value
 
 
+def test_a_state_change_maps_field_for_field_onto_its_message() -> None:
+    from dialogue.ports import StateChange
+
+    assert [f.name for f in fields(StateChange)] == [f.name for f in fields(protocol.DialogueState)]
+    change = StateChange("learning", "confirming_label", "confirm", "mug", 12, 30, 4.0, {"confidence": "0.8"})
+    message = protocol.DialogueState.from_change(change)
+    assert message == protocol.DialogueState(
+        "learning", "confirming_label", "confirm", "mug", 12, 30, 4.0, (("confidence", "0.8"),)
+    )
+    assert protocol.DialogueState.parse(message.encode()) == message
+
+
 def test_deep_nesting_is_malformed_on_every_key() -> None:
     """F6: 1500 levels used to end in RecursionError, answered with code ``internal``."""
     deep = b'{"text":' + b"[" * 1500 + b"]" * 1500 + b"}"
