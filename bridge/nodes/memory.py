@@ -1,7 +1,9 @@
 """The learner node: the per-class GWR learner and its SQLite perceptual memory behind ``memory/*``.
 
 Each request is validated here; the memory makes every change one transaction, so a node killed in
-the middle of a learning episode leaves the knowledge of the episodes before it intact.
+the middle of a learning episode leaves the knowledge of the episodes before it intact. Labels are
+stored and looked up as ``nlu.canonical_label`` spells them (the one owner of label normalisation):
+"The Mug", "mug " and "my mug" from a client are the one object "mug".
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from bridge.protocol import ProtocolError
 from gwr.config import LearnerConfig
 from gwr.learner import LabelConflictError, UnknownLabelError
 from gwr.memory import PerceptualMemory, PerceptualMemoryError
+from nlu.labels import canonical_label
 
 log = logging.getLogger(__name__)
 
@@ -96,8 +99,9 @@ class MemoryNode(Node):
         the learner's L2 normalisation, so no all-zero weights)."""
         request = protocol.LearnRequest.parse(payload)
         self._check_backbone(protocol.MEMORY_LEARN, request.backbone)
+        label = _label(request.label, protocol.MEMORY_LEARN)
         memory = self._learning_memory(request.backbone, int(request.features.shape[1]))
-        result = memory.learn(request.label, request.features)
+        result = memory.learn(label, request.features)
         return protocol.LearnReply(result.label, result.created, result.views, result.nodes)
 
     def _recognize(self, payload: Payload) -> protocol.RecognizeReply:
@@ -129,7 +133,10 @@ class MemoryNode(Node):
             log.warning("memory/recognized not published: %s", exc)
 
     def _forget(self, payload: Payload) -> protocol.ForgetReply:
-        label = protocol.ForgetRequest.parse(payload).label
+        text = protocol.ForgetRequest.parse(payload).label
+        label = canonical_label(text)
+        if label is None:  # no label can be stored under it: nothing to forget
+            return protocol.ForgetReply(text, False)
         try:
             return protocol.ForgetReply(self.memory.forget(label), True)
         except UnknownLabelError:
@@ -146,6 +153,16 @@ class MemoryNode(Node):
 
     def _alias(self, payload: Payload) -> protocol.AliasReply:
         request = protocol.AliasRequest.parse(payload)
-        label = self.memory.alias(request.alias, request.label)
+        alias = _label(request.alias, protocol.MEMORY_ALIAS, "alias")
+        label = self.memory.alias(alias, _label(request.label, protocol.MEMORY_ALIAS))
         aliases = next((s.aliases for s in self.memory.labels() if s.label == label), ())
         return protocol.AliasReply(label, tuple(aliases))
+
+
+def _label(text: str, relative: str, field: str = "label") -> str:
+    """A request's label in its canonical spelling; text that is no label (no letter, a sentence) is
+    a malformed request."""
+    label = canonical_label(text)
+    if label is None:
+        raise ProtocolError("malformed", f"{relative}: field {field!r} is no object label: {text[:80]!r}")
+    return label
