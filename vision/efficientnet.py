@@ -42,6 +42,7 @@ from vision.features import (
     Standardizer,
     WeightsUnavailableError,
     build_resnet,
+    extract_in_batches,
     read_weights_file,
 )
 
@@ -257,22 +258,15 @@ class TwoStreamExtractor(FeatureExtractor):
     def extract_raw(self, views: Sequence[FeatureInput]) -> FloatArray:
         import torch
 
-        if not views:
-            return np.zeros((0, self.dim), dtype=np.float32)
-        out = []
-        with torch.inference_mode():
-            for start in range(0, len(views), self.config.batch_size):
-                batch = views[start : start + self.config.batch_size]
-                color = self._prepare(
-                    np.stack([v.color for v in batch]), self.config.input_size, self._color_norm
-                )
-                normals = self._prepare(
-                    np.stack([v.normals for v in batch]), self.normals_size, self._normals_norm
-                )
-                c = self._pool(self.color_model.forward_features(color))  # type: ignore[operator]
-                n = self.normals_model(normals)
-                out.append(torch.cat([c, n], dim=1).float().cpu().numpy())
-        return np.concatenate(out).astype(np.float32)
+        def run(batch: Sequence[FeatureInput]) -> FloatArray:
+            colors, normal_maps = np.stack([v.color for v in batch]), np.stack([v.normals for v in batch])
+            color = self._prepare(colors, self.config.input_size, self._color_norm)
+            normals = self._prepare(normal_maps, self.normals_size, self._normals_norm)
+            c = self._pool(self.color_model.forward_features(color))  # type: ignore[operator]
+            n = self.normals_model(normals)
+            return torch.cat([c, n], dim=1).float().cpu().numpy()
+
+        return extract_in_batches(views, self.config.batch_size, self.dim, run)
 
     def _pool(self, maps: torch.Tensor) -> torch.Tensor:
         return maps.amax(dim=(2, 3)) if self.config.pooling == "max" else maps.mean(dim=(2, 3))

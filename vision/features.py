@@ -29,7 +29,7 @@ from __future__ import annotations
 import hashlib
 import logging
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -181,6 +181,19 @@ class FeatureExtractor(ABC):
         """Backbone id recorded with learned memories: features from different ids do not mix."""
         suffix = "" if self.standardizer is None else f"+std{self.standardizer.digest()[:8]}"
         return f"{self.name}@{self.weights_sha256[:16]}{suffix}"
+
+
+def extract_in_batches(
+    views: Sequence[FeatureInput], batch_size: int, dim: int, run: Callable[[Sequence[FeatureInput]], Any]
+) -> FloatArray:
+    """``run`` on each batch of ``views`` under ``torch.inference_mode``: the rows, float32 (n, dim)."""
+    import torch
+
+    if not views:
+        return np.zeros((0, dim), dtype=np.float32)
+    with torch.inference_mode():
+        out = [np.asarray(run(views[i : i + batch_size])) for i in range(0, len(views), batch_size)]
+    return np.concatenate(out).astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -385,19 +398,13 @@ class ResNetExtractor(FeatureExtractor):
         }
 
     def extract_raw(self, views: Sequence[FeatureInput]) -> FloatArray:
-        import torch
+        def run(batch: Sequence[FeatureInput]) -> FloatArray:
+            images = np.stack([v.color for v in batch] + [v.normals for v in batch])
+            pooled = self.model(self._prepare(images)).float().cpu().numpy()
+            half = len(batch)
+            return np.concatenate([pooled[:half], pooled[half:]], axis=1)
 
-        if not views:
-            return np.zeros((0, self.dim), dtype=np.float32)
-        out = []
-        with torch.inference_mode():
-            for start in range(0, len(views), self.config.batch_size):
-                batch = views[start : start + self.config.batch_size]
-                images = np.stack([v.color for v in batch] + [v.normals for v in batch])
-                pooled = self.model(self._prepare(images)).float().cpu().numpy()
-                half = len(batch)
-                out.append(np.concatenate([pooled[:half], pooled[half:]], axis=1))
-        return np.concatenate(out).astype(np.float32)
+        return extract_in_batches(views, self.config.batch_size, self.dim, run)
 
     def _prepare(self, images: npt.NDArray[np.uint8]) -> torch.Tensor:
         """uint8 (n, H, W, 3) -> normalised float (n, 3, S, S) on the device."""
