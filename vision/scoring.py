@@ -13,8 +13,10 @@ depth; a predicted mask's filled holes without depth are not counted):
 
 Label schemes: ``mosd`` (0 = no depth, 1–9 the table, 20–29 the parts of the first object, 30–39 of the
 second, …): each label ≥ 10 is one ground-truth segment, the disjoint parts of an occluded object
-being labelled apart on purpose for model-free evaluation (the dataset's README); ``merge_parts`` gives
-one segment per object (label // 10). ``ids``: 0 = unlabelled, every other value one object.
+being labelled apart on purpose for model-free evaluation (the dataset's README), and so are a cup's
+inside and a pot's handles; ``merge_parts`` gives one segment per object (label // 10). ``ids``: 0 =
+unlabelled, every other value one object. Parts are scored against the segmenter's parts
+(``Candidate.parts``: the pieces an object was joined from), objects against its objects.
 """
 
 from __future__ import annotations
@@ -60,10 +62,23 @@ class SceneScore:
         }
 
 
+def resolve_scheme(labels: IntArray, scheme: Scheme = "auto") -> Scheme:
+    """``mosd`` or ``ids``: ``auto`` picks mosd when the labels look like it (see :func:`_looks_mosd`)."""
+    if scheme == "auto":
+        return "mosd" if _looks_mosd(labels) else "ids"
+    return scheme
+
+
+def scores_parts(labels: IntArray, scheme: Scheme = "auto", merge_parts: bool = False) -> bool:
+    """Whether the ground truth is per geometric part (mOSD without ``merge_parts``): then the segmenter's
+    parts (an object's pieces before they are joined: a mug's inside, a pot's handle) are scored, else
+    its objects."""
+    return resolve_scheme(labels, scheme) == "mosd" and not merge_parts
+
+
 def ground_truth(labels: IntArray, scheme: Scheme = "auto", merge_parts: bool = False) -> IntArray:
     """Object ids per pixel (0 = no object: background, table or no depth) under a label scheme."""
-    if scheme == "auto":
-        scheme = "mosd" if _looks_mosd(labels) else "ids"
+    scheme = resolve_scheme(labels, scheme)
     if scheme == "ids":
         return labels.astype(np.int64)
     out = np.where(labels >= 10, labels, 0).astype(np.int64)

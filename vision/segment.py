@@ -23,9 +23,10 @@ Every failure mode is a :class:`SegmentResult` with a status; :func:`segment` ne
 from __future__ import annotations
 
 import enum
+import functools
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -103,6 +104,7 @@ class SegmentConfig:
     depth_jump: float = 0.02  # a step of more than this + depth_jump_z * z^2 (metres) between neighbours
     depth_jump_z: float = 0.01
     concavity: float = 0.1  # cut when (n_a - n_b) . (p_a - p_b) / |p_a - p_b| < -concavity
+    cut_dilate: int = 1  # cut lines are widened by this many strided pixels (closes their gaps)
     min_part_pixels: int = 60  # strided pixels a split part needs to stand alone (else it joins a neighbour)
     part_ground: float = 0.02  # a part whose lowest voxel is this close to the table stands on it
     part_small_voxels: int = 60  # a part off the table smaller than this and ...
@@ -129,6 +131,9 @@ class Candidate:
     flags: frozenset[Flag] = frozenset()
     # voxels of the cluster outside the table hull: the arm of a hand reaching in
     outside_points: FloatArray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
+    # The geometric parts the object was joined from (:func:`_rejoin`: a mug's inside and handle, a
+    # pot's handles), full-resolution masks covering ``mask``; empty when the object is one part.
+    parts: tuple[BoolArray, ...] = ()
 
     @property
     def usable(self) -> bool:
@@ -175,6 +180,20 @@ class _Scene:
     frame: RGBDFrame
     lo: FloatArray
     hi: FloatArray
+
+    def rays(self, box: tuple[int, int, int, int]) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray]:
+        """Depth (h, w) of a pixel window, the rays' x/z per column and y/z per row, and which pixels are
+        valid and inside the ROI: the points are (u z, v z, z), built only where needed."""
+        x0, y0, x1, y1 = box
+        k = self.frame.intrinsics
+        z = self.frame.depth[y0:y1, x0:x1]
+        u = (np.arange(x0, x1, dtype=np.float32) - np.float32(k.cx)) / np.float32(k.fx)
+        v = (np.arange(y0, y1, dtype=np.float32) - np.float32(k.cy)) / np.float32(k.fy)
+        with np.errstate(invalid="ignore"):
+            ok = (z >= self.lo[2]) & (z <= self.hi[2])
+            x, y = u[None, :] * z, v[:, None] * z
+            ok &= (x >= self.lo[0]) & (x <= self.hi[0]) & (y >= self.lo[1]) & (y <= self.hi[1])
+        return z, u, v, ok
 
     def window(self, box: tuple[int, int, int, int], stride: int = 1) -> tuple[FloatArray, BoolArray]:
         """Points of a pixel window and which of them are valid and inside the ROI."""
@@ -451,11 +470,9 @@ def _split(
     # Every pixel of the window takes its nearest kept part: the cut pixels, small parts, and the
     # full-resolution pixels and voxels that fall between strided samples.
     _, (iy, ix) = ndimage.distance_transform_edt(~keep, return_indices=True)
-    nearest = labels[iy, ix]
-    nearest, big = _rejoin(frame, cand, nearest, big, pts, inside, (x0, y0, s), table, config)
-    if len(big) < 2:
-        return [cand]
-    return _parts(frame, cand, nearest, big, (x0, y0, s), config)
+    pieces = labels[iy, ix]
+    nearest, roots = _rejoin(frame, cand, pieces, big, pts, inside, (x0, y0, s), table, config)
+    return _parts(frame, cand, nearest, roots, pieces, (x0, y0, s), config)
 
 
 def _project_to_grid(
@@ -613,6 +630,10 @@ def _cut_pixels(pts: FloatArray, inside: BoolArray, config: SegmentConfig) -> Bo
         edge = (jump | concave) & inside[tuple(a)] & inside[tuple(b)]
         cut[tuple(a)] |= edge
         cut[tuple(b)] |= edge
+    if config.cut_dilate:
+        # A crease fades where it meets the object's outline: a gap of a pixel or two in the cut line
+        # lets two objects flow into one component (a box on a box, learn19/25 of mOSD).
+        cut = ndimage.binary_dilation(cut, iterations=config.cut_dilate) & inside
     return cut
 
 
@@ -621,10 +642,12 @@ def _parts(
     cand: Candidate,
     nearest: npt.NDArray[np.int32],
     parts: npt.NDArray[np.int64],
+    pieces: npt.NDArray[np.int32],
     origin: tuple[int, int, int],
     config: SegmentConfig,
 ) -> list[Candidate]:
-    """One candidate per part: its full-resolution pixels, voxels and arm points, flags recomputed."""
+    """One candidate per (rejoined) part: its full-resolution pixels, voxels and arm points, flags
+    recomputed, and the masks of the geometric pieces (``pieces``, before the rejoin) it was joined from."""
     x0, y0, s = origin
     gh, gw = nearest.shape
     k = frame.intrinsics
@@ -638,6 +661,22 @@ def _parts(
     rows = np.clip(np.rint((np.arange(y0, cand.bbox[3]) - y0) / s).astype(np.int64), 0, gh - 1)
     cols = np.clip(np.rint((np.arange(x0, cand.bbox[2]) - x0) / s).astype(np.int64), 0, gw - 1)
     local = nearest[rows[:, None], cols[None, :]]
+    local_pieces = pieces[rows[:, None], cols[None, :]]
+    window = (slice(y0, cand.bbox[3]), slice(x0, cand.bbox[2]))
+
+    def piece_masks(mask: BoolArray) -> tuple[BoolArray, ...]:
+        ids = np.unique(local_pieces[mask[window]])
+        if len(ids) < 2:
+            return ()
+        out = []
+        for piece in ids:
+            part = np.zeros_like(mask)
+            part[window] = mask[window] & (local_pieces == piece)
+            out.append(part)
+        return tuple(out)
+
+    if len(parts) < 2:
+        return [replace(cand, parts=piece_masks(cand.mask))]
     voxel_part, out_part = part_of(cand.points), part_of(cand.outside_points)
     h, w = frame.shape
     out = []
@@ -670,6 +709,7 @@ def _parts(
                 (float(centroid[0]), float(centroid[1]), float(centroid[2])),
                 frozenset(flags),
                 cand.outside_points[out_part == label],
+                piece_masks(mask),
             )
         )
     return out or [cand]
@@ -709,17 +749,18 @@ def _pixel_masks(
         if box is None:
             continue
         x0, y0, x1, y1 = box
-        window, ok = scene.window(box)
-        p = window[ok]
-        height = p @ normal + np.float32(offset)
-        on = (height >= noise_floor(p[:, 2], config.mask_min_height, 2.0, config)) & (
-            height <= config.prism_max
-        )
-        on[on] = NearGrid(pts, config.mask_radius).contains(p[on])
+        z, u, v, ok = scene.rays(box)
+        # Height above the table without building the window's points: n.(u z, v z, z) + d.
+        n = normal.astype(np.float32)
+        height = z * (n[0] * u[None, :] + n[1] * v[:, None] + n[2]) + np.float32(offset)
         local = owner[y0:y1, x0:x1]
-        claimed = local[ok]
-        claimed[on & (claimed < 0)] = i
-        local[ok] = claimed
+        with np.errstate(invalid="ignore"):
+            on = ok & (local < 0) & (height <= config.prism_max)
+            on &= height >= noise_floor(z, config.mask_min_height, 2.0, config)
+        rows, cols = np.nonzero(on)
+        zs = z[rows, cols]
+        near = NearGrid(pts, config.mask_radius).contains(np.stack([u[cols] * zs, v[rows] * zs, zs], -1))
+        local[rows[near], cols[near]] = i
     return [clean_mask(owner == i, config.morphology) for i in range(len(clusters))]
 
 
@@ -735,7 +776,7 @@ def clean_mask(mask: BoolArray, radius: int) -> BoolArray:
     if radius > 0:
         disk = ndimage.generate_binary_structure(2, 1)
         local = ndimage.binary_closing(np.pad(local, pad), disk, iterations=radius)[pad:-pad, pad:-pad]
-    local = ndimage.binary_fill_holes(local)
+    local = _fill_holes(local)
     labels, n = ndimage.label(local)
     if n > 1:
         sizes = np.bincount(labels.ravel())[1:]
@@ -745,30 +786,51 @@ def clean_mask(mask: BoolArray, radius: int) -> BoolArray:
     return out
 
 
+def _fill_holes(mask: BoolArray) -> BoolArray:
+    """``binary_fill_holes`` by one labelling of the background (4-connected, as scipy's default):
+    background components that do not touch the border are holes. scipy propagates from the border
+    iteratively, which costs a multiple of one labelling on object-sized windows."""
+    background, n = ndimage.label(~mask)
+    if n == 0:
+        return mask
+    edge = np.concatenate([background[0], background[-1], background[:, 0], background[:, -1]])
+    outside = np.zeros(n + 1, bool)
+    outside[edge] = True
+    outside[0] = False
+    return mask | ~outside[background] & (background > 0)
+
+
+@functools.cache
+def _ball(r: int) -> npt.NDArray[np.int64]:
+    """Integer offsets (K, 3) within a ball of radius r cells."""
+    offsets = np.indices((2 * r + 1,) * 3).reshape(3, -1).T - r
+    return offsets[np.sum(offsets**2, axis=1) <= r * r]
+
+
 class NearGrid:
     """Which query points lie within ``radius`` of a point set, by a splatted occupancy grid.
 
     For the tens of thousands of pixels in an object's bbox this is several times cheaper than k-d tree
-    queries; the distance is exact up to the cell size (radius / 3).
+    queries; the distance is exact up to the cell size (radius / 3). The grid is addressed by flat
+    indices: one splat of N x K integers instead of three.
     """
 
     def __init__(self, points: FloatArray, radius: float, cells_per_radius: int = 3) -> None:
         self.cell = radius / cells_per_radius
         r = cells_per_radius
-        offsets = np.indices((2 * r + 1,) * 3).reshape(3, -1).T - r
-        offsets = offsets[np.sum(offsets**2, axis=1) <= r * r]
         self.origin = points.min(axis=0) - (r + 1) * self.cell
         idx = np.floor((points - self.origin) / self.cell).astype(np.int64)
-        self.grid = np.zeros(idx.max(axis=0) + r + 2, bool)
-        splat = (idx[:, None, :] + offsets[None]).reshape(-1, 3)
-        self.grid[splat[:, 0], splat[:, 1], splat[:, 2]] = True
+        self.shape = idx.max(axis=0) + r + 2
+        self.strides = np.array([self.shape[1] * self.shape[2], self.shape[2], 1], np.int64)
+        self.grid = np.zeros(int(np.prod(self.shape)), bool)
+        flat = np.unique(idx @ self.strides)
+        self.grid[(flat[:, None] + (_ball(r) @ self.strides)[None]).ravel()] = True
 
     def contains(self, query: FloatArray) -> BoolArray:
         idx = np.floor((query - self.origin) / self.cell).astype(np.int64)
-        inside = np.all((idx >= 0) & (idx < self.grid.shape), axis=1)
+        inside = np.all((idx >= 0) & (idx < self.shape), axis=1)
         out = np.zeros(len(query), bool)
-        good = idx[inside]
-        out[inside] = self.grid[good[:, 0], good[:, 1], good[:, 2]]
+        out[inside] = self.grid[idx[inside] @ self.strides]
         return out
 
 
