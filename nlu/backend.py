@@ -14,7 +14,7 @@ from typing import Self
 
 from spacy.tokens import Doc
 
-from nlu import entities, fallback, spacy_model
+from nlu import closing, entities, fallback, spacy_model
 from nlu.corpus import Example
 from nlu.labels import canonical_label
 from nlu.result import ENTITY_INTENTS, OUT_OF_SCOPE, IntentScore, ParseResult
@@ -72,7 +72,9 @@ class NLUBackend(ABC):
 
 
 def compose(text: str, doc: Doc, ranking: Sequence[IntentScore], threshold: float) -> ParseResult:
-    """Apply the out-of-scope rule and, for intents that name objects, extract the entity."""
+    """Apply the out-of-scope rule and the closing rule and, for intents that name objects, extract
+    the entity."""
     intent, confidence = fallback.decide(ranking, threshold)
+    intent, confidence = closing.close(doc, intent, confidence, ranking)
     entity = canonical_label(entities.extract(doc)) if intent in ENTITY_INTENTS else None
     return ParseResult(text=text, intent=intent, confidence=confidence, ranking=tuple(ranking), entity=entity)

@@ -3,6 +3,11 @@
 The node is the same whether the user types or speaks: an ``UtteranceSource`` yields what was
 said (text, source, confidence) and a ``Voice`` renders what the robot says. Learning progress on
 ``dialogue/state`` is drawn as a bar (views collected / needed) on a terminal.
+
+A source that hears speech also learns the names the memory knows (``LearnsLabels``): the node asks
+``memory/labels`` when it starts and again after every dialogue state change that is not a learning
+progress step (a name learned, forgotten or merged), and hands the labels and their aliases to the
+source, so the recogniser favours a name as soon as the robot has learned it.
 """
 
 from __future__ import annotations
@@ -10,12 +15,12 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from typing import Protocol, TextIO
+from typing import Protocol, TextIO, runtime_checkable
 
 from bridge import protocol
-from bridge.node import Node, Payload
+from bridge.node import Node, Payload, RemoteError, RequestTimeout, call
 
 log = logging.getLogger(__name__)
 
@@ -33,6 +38,16 @@ class UtteranceSource(Protocol):
 
 class Voice(Protocol):
     def say(self, text: str) -> None: ...
+
+
+@runtime_checkable
+class LearnsLabels(Protocol):
+    """A source whose recogniser should favour the names the memory knows (speech)."""
+
+    def learn_labels(self, labels: Iterable[str]) -> None: ...
+
+
+LABELS_TIMEOUT_S = 2.0  # memory/labels answers from a table in memory; none when no memory node runs
 
 
 class TypedInput:
@@ -92,16 +107,38 @@ class ConversationNode(Node):
         self.on_progress = on_progress
         self.finished = threading.Event()
         self.replied = threading.Event()
+        self._labels_wanted = threading.Event()
+        self.labels_learned = 0  # memory/labels answers handed to the source (tests watch it)
 
     def setup(self) -> None:
         self._speech_in = self.publisher(protocol.SPEECH_IN)
         self.subscribe(protocol.SPEECH_OUT, self._on_robot)
-        if self.on_progress:
+        if self.on_progress or isinstance(self.source, LearnsLabels):
             self.subscribe(protocol.DIALOGUE_STATE, self._on_state)
 
     def start(self) -> None:
         super().start()
+        if isinstance(self.source, LearnsLabels):
+            self._labels_wanted.set()
+            self._spawn("io:labels", self._learn_labels)
         self._spawn("io:input", self._read_input)
+
+    def _learn_labels(self) -> None:
+        """Hands the memory's labels to the source whenever a state change asks for them."""
+        assert isinstance(self.source, LearnsLabels)
+        while not self.stopping.is_set():
+            if not self._labels_wanted.wait(timeout=0.2):
+                continue
+            self._labels_wanted.clear()
+            try:
+                request = protocol.LabelsRequest()
+                reply = call(self.session, self.robot, request, protocol.LabelsReply, LABELS_TIMEOUT_S)
+            except (RequestTimeout, RemoteError) as exc:
+                log.debug("io: no labels from memory: %s", exc)
+                continue
+            names = [name for info in reply.labels for name in (info.label, *info.aliases)]
+            self.source.learn_labels(names)
+            self.labels_learned += 1
 
     def _read_input(self) -> None:
         for heard in self.source.utterances():
@@ -121,3 +158,5 @@ class ConversationNode(Node):
         state = protocol.DialogueState.parse(payload)
         if state.state == "learning" and state.total and self.on_progress:
             self.on_progress(state.collected, state.total)
+        if state.state != state.previous or state.state != "learning":
+            self._labels_wanted.set()  # not a progress step: the memory's labels may have changed

@@ -32,6 +32,7 @@ from bridge.speech.asr import AsrConfig, Recognizer, SpeechRecognizer, Transcrip
 from bridge.speech.audio import WavSource
 from bridge.speech.grammar import Grammar
 from bridge.speech.whisper import WhisperConfig, WhisperRecognizer, WhisperResult
+from nlu.labels import canonical_label
 
 ACCEPT = 0.5  # the dialogue's asr_min_confidence: a command below it is worth a second opinion
 _SAME_NAME = 0.75  # letter similarity above which Whisper's name is the grammar's known label
@@ -57,8 +58,10 @@ class OpenVocabularyRecognizer:
         return self.grammar_recognizer.grammar
 
     def learn_labels(self, labels: Iterable[str]) -> None:
-        """Labels learned at run time: Whisper favours them at once (the grammar needs a rebuild)."""
-        self.labels = tuple(dict.fromkeys([*self.labels, *labels]))
+        """Labels learned at run time: Whisper favours them at once (the grammar needs a rebuild).
+        They go last, so they stay within the hotword prompt when it is full (latest kept)."""
+        learned = [c for c in (canonical_label(label) for label in labels) if c]
+        self.labels = tuple(dict.fromkeys([*(x for x in self.labels if x not in learned), *learned]))
 
     def transcribe(self, pcm: bytes | bytearray | memoryview) -> Transcript:
         audio = bytes(pcm)

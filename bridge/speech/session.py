@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from bridge.nodes.io import Heard
@@ -34,6 +34,13 @@ class SpokenInput:
     def utterances(self) -> Iterator[Heard]:
         for heard in transcripts(self.recognizer, self.source):
             yield Heard(heard.text, "asr", heard.confidence)
+
+    def learn_labels(self, labels: Iterable[str]) -> None:
+        """The names the memory knows (the io node asks it): Whisper favours them from the next
+        utterance on; the grammar alone cannot take new names without a rebuild."""
+        learn = getattr(self.recognizer, "learn_labels", None)
+        if learn is not None:
+            learn(labels)
 
 
 class SpokenVoice:

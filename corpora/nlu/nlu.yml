@@ -351,6 +351,10 @@ nlu:
     - see ya
     - take care
     - thanks bye
+    - thank you, goodbye
+    - thanks, see you later
+    - cheers, bye
+    - ok thanks bye bye
     - bye for now
     - good bye robot
 

@@ -132,6 +132,9 @@ nlu:
     - good night robot
     - I'm leaving, bye
     - That's all, thanks, bye.
+    - thanks, bye
+    - thank you good night robot
+    - great, thanks, see you
     - talk later
     - bye now
     - see you next time
