@@ -1,7 +1,9 @@
 """The service's processes (issue 17, F13): its Rasa children die with it, and a signal ends it fast.
 
-Real processes: ``apprentice serve --nodes nlu`` with the real Rasa of ``.venv-rasa`` (skipped where
-it is absent) or the stand-in ``tests/nlu/fake_rasa.py`` (a real HTTP server process, no Rasa).
+Real processes: ``apprentice serve --nodes nlu`` with the real Rasa of ``.venv-rasa`` (skipped, with
+the reason printed, only where it is absent) or the stand-in ``tests/nlu/fake_rasa.py`` (a real HTTP
+server process, no Rasa). The tests of a running real server start it from the model the session
+trains once (the ``trained_rasa`` fixture of tests/conftest.py), so they run in a fresh clone too.
 Each service gets its own state directory, so its children are found by that path in their command
 lines, even after they were re-parented to init.
 """
@@ -17,12 +19,16 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 import zenoh
 
 from bridge.config import ZenohSettings
 from bridge.node import wait_alive
+
+if TYPE_CHECKING:
+    from tests.conftest import TrainedRasa
 
 REPO = Path(__file__).resolve().parents[2]
 REAL_RASA = REPO / ".venv-rasa" / "bin" / "rasa"
@@ -91,15 +97,16 @@ def _serve(state: Path, rasa: Path, port: int = 0) -> subprocess.Popen[bytes]:
 
 def _needs_real_rasa() -> None:
     if not REAL_RASA.is_file():
-        pytest.skip(f"no Rasa at {REAL_RASA} (make setup with Python 3.10 creates .venv-rasa)")
+        reason = f"no Rasa at {REAL_RASA} (make setup with Python 3.10 creates .venv-rasa)"
+        print(reason)
+        pytest.skip(reason)
 
 
-def _seed_models(state: Path) -> None:
-    """The checkout's trained models, if any, so the real server starts without minutes of training."""
-    cached = REPO / ".state" / "nlu" / "rasa" / "models"
-    if not any(cached.glob("nlu-*.tar.gz")):
-        pytest.skip(f"no trained Rasa model in {cached} (start the service once to train it)")
-    shutil.copytree(cached, state / "nlu" / "rasa" / "models")
+def _seed_models(state: Path, trained: TrainedRasa) -> Path:
+    """The session's trained model and threshold in this state directory, so the real server starts
+    without minutes of training; the executable they were trained with (their cache key names it)."""
+    shutil.copytree(trained.models, state / "nlu" / "rasa" / "models")
+    return trained.executable
 
 
 def _sigterm_ends_it(service: subprocess.Popen[bytes], state: Path) -> None:
@@ -130,10 +137,10 @@ def test_sigterm_ends_the_running_service_and_its_stand_in_server(
     _sigterm_ends_it_running(state, fake_rasa, free_port)
 
 
-def test_sigterm_ends_the_running_service_and_its_real_rasa_server(state: Path, free_port: int) -> None:
-    _needs_real_rasa()
-    _seed_models(state)
-    _sigterm_ends_it_running(state, REAL_RASA, free_port)
+def test_sigterm_ends_the_running_service_and_its_real_rasa_server(
+    state: Path, free_port: int, trained_rasa: TrainedRasa
+) -> None:
+    _sigterm_ends_it_running(state, _seed_models(state, trained_rasa), free_port)
 
 
 def _sigterm_ends_it_running(state: Path, rasa: Path, port: int) -> None:
@@ -175,11 +182,9 @@ def test_kill_9_during_first_start_rasa_training_leaves_no_orphan(state: Path) -
     _kill_9_leaves_no_child(service, state)
 
 
-def test_kill_9_leaves_no_real_rasa_server(state: Path) -> None:
+def test_kill_9_leaves_no_real_rasa_server(state: Path, trained_rasa: TrainedRasa) -> None:
     """The probe: each kill -9 of the service orphaned its `rasa run` (~584 MB and a port each)."""
-    _needs_real_rasa()
-    _seed_models(state)
-    service = _serve(state, REAL_RASA)
+    service = _serve(state, _seed_models(state, trained_rasa))
     _wait_for("the Rasa server", lambda: _child(state, "rasa", "run", "--enable-api"), 300)
     _kill_9_leaves_no_child(service, state)
 
