@@ -16,6 +16,7 @@ import zenoh
 from bridge.node import Node
 from bridge.paths import memory_path, state_dir
 from dialogue.config import DialogueConfig
+from vision.sources.spec import EMPTY_SCENE
 
 if TYPE_CHECKING:
     from nlu import NLUConfig
@@ -25,7 +26,7 @@ NodeFactory = Callable[[zenoh.Session, str], Node]
 
 @dataclass
 class ServiceConfig:
-    scene: str = "synthetic:empty"  # what the camera node shows
+    scene: str = EMPTY_SCENE  # what the camera node shows
     rate_hz: float = 15.0
     camera_downscale: int = 1  # 2: publish 320x240 from a 640x480 source
     camera_compressed: bool = False  # JPEG colour + PNG depth on camera/rgbd (vision decodes either)

@@ -9,12 +9,11 @@ from typing import TYPE_CHECKING
 
 from bridge.console import CLIError
 from bridge.view.options import add_view_arguments
+from vision.sources.spec import EMPTY_SCENE
 
 if TYPE_CHECKING:
     from bridge.config import ZenohSettings
     from bridge.service import ServiceConfig
-
-EMPTY_SCENE = "synthetic:empty"
 
 
 def add_network_arguments(parser: argparse.ArgumentParser) -> None:

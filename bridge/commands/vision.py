@@ -51,8 +51,9 @@ def register(verbs: argparse._SubParsersAction) -> None:
 def iter_frames(spec: str) -> Iterator[RGBDFrame]:
     """Frames of a ``vision.sources.open_source`` spec; a plain path ending in .pcd means ``pcd:PATH``."""
     from vision.sources import open_source
+    from vision.sources.spec import SCHEME_NAMES
 
-    if spec.lower().endswith(".pcd") and spec.split(":", 1)[0] not in ("pcd", "replay", "images", "rosbag"):
+    if spec.lower().endswith(".pcd") and spec.split(":", 1)[0] not in SCHEME_NAMES:
         spec = f"pcd:{spec}"
     with open_source(spec) as source:
         yield from source.frames()
