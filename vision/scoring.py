@@ -21,8 +21,9 @@ unlabelled, every other value one object. Parts are scored against the segmenter
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -182,3 +183,11 @@ def label_image(masks: list[npt.NDArray[np.bool_]], shape: tuple[int, int]) -> I
     for k, mask in enumerate(masks, start=1):
         out[mask & (out == 0)] = k
     return out
+
+
+def predicted_labels(candidates: Sequence[Any], shape: tuple[int, int], parts: bool) -> IntArray:
+    """Segment ids per pixel of the usable candidates: their parts (``Candidate.parts``, or the whole
+    mask when one part) when scoring against per-part ground truth, else one segment per object."""
+    usable = [c for c in candidates if c.usable]
+    masks = [m for c in usable for m in (c.parts or (c.mask,))] if parts else [c.mask for c in usable]
+    return label_image(masks, shape)

@@ -262,6 +262,7 @@ def _segment(frame: RGBDFrame, config: SegmentConfig) -> SegmentResult:
     if config.split:
         table = (normal, offset)
         result.candidates = [p for cand in result.candidates for p in _split(scene, cand, table, config)]
+        result.candidates = _join_containers(frame, result.candidates, table, config)
         timer.lap("split")
     if not result.candidates:
         result.status, result.message = SegmentStatus.NO_OBJECTS, "a plane, but nothing on it"
@@ -437,6 +438,88 @@ def _clusters(
     return candidates
 
 
+def _join_containers(
+    frame: RGBDFrame, candidates: list[Candidate], table: tuple[FloatArray, float], config: SegmentConfig
+) -> list[Candidate]:
+    """Join a cluster seen over another's front wall to it when it lies inside that wall's circle.
+
+    The rim of a pot or bowl is thin and often without depth, so its front wall and its inside (farther
+    away) are two Euclidean clusters. A cluster P is the inside of Q when their masks touch, P is behind
+    Q along the touching pixels and P's table-plane centre lies inside the circle Q's wall follows
+    (:func:`_within_wall`); a joined container keeps its wall for the next cluster (its rim, its bottom).
+    The wall and the inside stay the joined object's :attr:`Candidate.parts`.
+    """
+    usable = [c for c in candidates if c.usable]
+    if len(usable) < 2:
+        return candidates
+    normal, _ = table
+    basis = _plane_basis(normal)
+    depth = frame.depth
+    tested: dict[tuple[int, int], bool] = {}  # pairs already found apart (the loop restarts on a join)
+    alive = list(candidates)  # keeps the ids in ``tested`` unique
+    walls: dict[int, Candidate] = {}  # a joined container's wall: its front cluster
+    joined = True
+    while joined:
+        joined = False
+        usable = [c for c in candidates if c.usable]
+        for q in sorted(usable, key=lambda c: c.centroid[2]):
+            for p in usable:
+                if p is q or p.centroid[2] <= q.centroid[2] or tested.get((id(p), id(q))) is False:
+                    continue
+                tested[(id(p), id(q))] = False
+                wall = walls.get(id(q), q)
+                if not _touch_behind(p, wall, depth, config):
+                    continue
+                if not _within_wall(p.points @ basis.T, wall.points @ basis.T):
+                    continue
+                candidates = [c for c in candidates if c is not p and c is not q] + [_merge(q, p)]
+                alive.append(candidates[-1])
+                walls[id(candidates[-1])] = wall
+                joined = True
+                break
+            if joined:
+                break
+    return candidates
+
+
+def _touch_behind(p: Candidate, q: Candidate, depth: FloatArray, config: SegmentConfig) -> bool:
+    """Whether mask p touches mask q (within 2 pixels) and is farther than q along the touching pixels."""
+    g = 2
+    # touching pixels lie where both boxes, grown by g, overlap
+    x0, y0 = max(p.bbox[0], q.bbox[0]) - g, max(p.bbox[1], q.bbox[1]) - g
+    x1, y1 = min(p.bbox[2], q.bbox[2]) + g, min(p.bbox[3], q.bbox[3]) + g
+    if x1 <= x0 or y1 <= y0:
+        return False
+    x0, y0, x1, y1 = max(0, x0 - g), max(0, y0 - g), x1 + g, y1 + g
+    window = (slice(y0, y1), slice(x0, x1))
+    pm, qm = p.mask[window], q.mask[window]
+    if not pm.any() or not qm.any():
+        return False
+    near_q = ndimage.binary_dilation(qm, iterations=g) & pm
+    near_p = ndimage.binary_dilation(pm, iterations=g) & qm
+    if near_q.sum() < 5 or near_p.sum() < 5:
+        return False
+    z = depth[window]
+    return bool(np.nanmedian(z[near_q]) - np.nanmedian(z[near_p]) > config.depth_jump / 2)
+
+
+def _merge(a: Candidate, b: Candidate) -> Candidate:
+    """One candidate of two clusters (the union of their voxels, masks and arm points)."""
+    points = np.concatenate([a.points, b.points])
+    mask = a.mask | b.mask
+    centroid = points.mean(axis=0)
+    return Candidate(
+        points,
+        np.concatenate([a.colors, b.colors]),
+        mask,
+        _bbox(mask),
+        (float(centroid[0]), float(centroid[1]), float(centroid[2])),
+        a.flags | b.flags,
+        np.concatenate([a.outside_points, b.outside_points]),
+        (a.parts or (a.mask,)) + (b.parts or (b.mask,)),
+    )
+
+
 def _split(
     scene: _Scene, cand: Candidate, table: tuple[FloatArray, float], config: SegmentConfig
 ) -> list[Candidate]:
@@ -585,7 +668,7 @@ def _absorber(
         if not other.any():
             continue
         behind = contact[(p, q)][1] > config.depth_jump / 2
-        if behind and _over_footprint(uv[own].mean(axis=0), uv[other]):
+        if behind and (_over_footprint(uv[own].mean(axis=0), uv[other]) or _within_wall(uv[own], uv[other])):
             return q
         inner = own.sum() < config.part_inner_share * other.sum()
         if (
@@ -593,12 +676,35 @@ def _absorber(
             and not grounded
             and not behind
             and height[own].min() < height[other].max() - config.part_ground
+            and height[own].min() > height[other].min()
         ):
             return q  # reaches down inside q: the inner wall of a container; a box on a box sits on q
         small = own.sum() < config.part_small_voxels and own.sum() < config.part_small_share * other.sum()
         if not grounded and small:
             return q
     return None
+
+
+def _within_wall(inner: FloatArray, wall: FloatArray) -> bool:
+    """Whether table-plane points lie inside the circle a curved wall's footprint follows: the inside of a
+    pot or bowl seen over its front wall. The wall must be an arc (least-squares circle, Kasa's fit)
+    that turns enough to be one: radius at most its chord (an arc of 60 degrees or more), residual under
+    a fifth of the radius; a flat box face fits no such circle."""
+    if len(wall) < 10 or len(inner) == 0:
+        return False
+    w = wall.astype(np.float64)
+    design = np.column_stack([2.0 * w, np.ones(len(w))])
+    (cu, cv, c), *_ = np.linalg.lstsq(design, np.sum(w * w, axis=1), rcond=None)
+    centre = np.array([cu, cv])
+    radius = float(np.sqrt(max(c + cu * cu + cv * cv, 0.0)))
+    if radius <= 0.0:
+        return False
+    residual = float(np.sqrt(np.mean((np.linalg.norm(w - centre, axis=1) - radius) ** 2)))
+    axis = np.linalg.svd(w - w.mean(axis=0), full_matrices=False)[2][0]
+    chord = float(np.ptp(w @ axis))
+    if radius > chord or residual > 0.2 * radius:
+        return False
+    return bool(np.linalg.norm(inner.mean(axis=0) - centre) < radius)
 
 
 def _over_footprint(centre: FloatArray, footprint: FloatArray) -> bool:
@@ -676,7 +782,7 @@ def _parts(
         return tuple(out)
 
     if len(parts) < 2:
-        return [replace(cand, parts=piece_masks(cand.mask))]
+        return [replace(cand, parts=piece_masks(cand.mask) or cand.parts)]
     voxel_part, out_part = part_of(cand.points), part_of(cand.outside_points)
     h, w = frame.shape
     out = []

@@ -38,6 +38,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="folder with pcl/ and mosd/ real captures for the real-capture rows (default ../shared/data)",
     )
     parser.add_argument("--no-real", action="store_true", help="skip the real-capture rows")
+    parser.add_argument(
+        "--segment-baseline",
+        type=Path,
+        default=None,
+        help="an older vision/segment.py (e.g. `git show REV:vision/segment.py > FILE`): the real-capture "
+        "rows also time the pipeline with it, frame by frame alternating with the current one",
+    )
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
@@ -96,13 +103,14 @@ def _measure(args: argparse.Namespace) -> dict[str, Any]:
         "stages": stages,
         "no_downsampling_total_cpu_ms_median": round(base_total, 1),
         "speedup_vs_no_downsampling": round(base_total / max(same_total, 1e-6), 1),
-        "real_captures": [] if args.no_real else _real_rows(args.real_data),
+        "real_captures": [] if args.no_real else _real_rows(args.real_data, args.segment_baseline),
     }
 
 
-def _real_rows(data: Path) -> list[dict[str, Any]]:
+def _real_rows(data: Path, baseline: Path | None = None) -> list[dict[str, Any]]:
     """Per real frame set: CPU median of the pipeline, and of it without the touching-object split
-    (the pipeline before issue 13) on the same frames, each frame on a fresh tracker."""
+    (the pipeline before issue 13) on the same frames, each frame on a fresh tracker; with ``baseline``
+    (an older segment.py) also the pipeline with that segmenter, alternating frame by frame."""
     import numpy as np
 
     from vision.pipeline import PipelineConfig, VisionPipeline
@@ -118,8 +126,18 @@ def _real_rows(data: Path) -> list[dict[str, Any]]:
         frames = [read_pcd(p) for p in paths]
         now = _cpu_each(VisionPipeline(), frames)
         before = _cpu_each(VisionPipeline(PipelineConfig(segment=SegmentConfig(split=False))), frames)
+        extra: dict[str, Any] = {}
+        if baseline is not None:
+            now, old = _cpu_against(baseline, frames)
+            extra = {
+                "baseline": str(baseline),
+                "baseline_cpu_ms_median": round(float(np.median(old)), 2),
+                "alternating_cpu_ms_median": round(float(np.median(now)), 2),
+                "ratio_to_baseline": round(float(np.median(now) / max(np.median(old), 1e-6)), 2),
+            }
         rows.append(
-            {
+            extra
+            | {
                 "set": name,
                 "frames": len(frames),
                 "resolution": f"{frames[0].intrinsics.width}x{frames[0].intrinsics.height}",
@@ -131,6 +149,44 @@ def _real_rows(data: Path) -> list[dict[str, Any]]:
             }
         )
     return rows
+
+
+def _cpu_against(baseline: Path, frames: list[Any], repeats: int = 3) -> tuple[list[float], list[float]]:
+    """CPU ms per frame of the pipeline with the current segmenter and with ``baseline``'s, alternating
+    on every frame so that both see the same load."""
+    import importlib.util
+    import statistics
+    import sys
+
+    import vision.pipeline
+    import vision.segment
+
+    spec = importlib.util.spec_from_file_location("segment_baseline", baseline)
+    if spec is None or spec.loader is None:
+        raise ValueError(f"cannot load {baseline}")
+    old = importlib.util.module_from_spec(spec)
+    sys.modules["segment_baseline"] = old
+    spec.loader.exec_module(old)
+    for name in ("Flag", "SegmentStatus", "Candidate", "SegmentResult", "Plane", "StageTimer"):
+        setattr(old, name, getattr(vision.segment, name))  # the pipeline and tracker test these types
+    current = vision.pipeline.segment
+    pipeline = vision.pipeline.VisionPipeline()
+    times: dict[str, list[float]] = {"now": [], "old": []}
+    try:
+        for frame in frames:
+            runs: dict[str, list[float]] = {"now": [], "old": []}
+            for _ in range(repeats):
+                for key, fn in (("now", current), ("old", old.segment)):
+                    vision.pipeline.segment = fn
+                    pipeline.reset()
+                    cpu = time.process_time()
+                    pipeline.process(frame)
+                    runs[key].append((time.process_time() - cpu) * 1000.0)
+            for key in times:
+                times[key].append(statistics.median(runs[key]))
+    finally:
+        vision.pipeline.segment = current
+    return times["now"], times["old"]
 
 
 def _cpu_each(pipeline: Any, frames: list[Any], repeats: int = 3) -> list[float]:

@@ -62,7 +62,7 @@ def _score_file(path: str, scheme: Any, merge_parts: bool) -> tuple[Any, float] 
     """(SceneScore, segmentation ms) or the reason the file cannot be scored."""
     import numpy as np
 
-    from vision.scoring import ground_truth, label_image, score_scene, scores_parts
+    from vision.scoring import ground_truth, predicted_labels, score_scene, scores_parts
     from vision.segment import segment
     from vision.sources.pcd import PCDError, read_pcd
 
@@ -76,11 +76,7 @@ def _score_file(path: str, scheme: Any, merge_parts: bool) -> tuple[Any, float] 
     start = time.perf_counter()
     result = segment(frame)
     ms = round((time.perf_counter() - start) * 1000.0, 1)
-    usable = [c for c in result.candidates if c.usable]
-    if scores_parts(labels, scheme, merge_parts):  # ground truth per part: the pieces of each object
-        masks = [m for c in usable for m in (c.parts or (c.mask,))]
-    else:
-        masks = [c.mask for c in usable]
-    predicted = label_image(masks, frame.shape)
+    # ground truth per part (mOSD): the parts of each object; per object: the objects
+    predicted = predicted_labels(result.candidates, frame.shape, scores_parts(labels, scheme, merge_parts))
     truth = ground_truth(labels, scheme, merge_parts)
     return score_scene(frame.frame_id, truth, predicted, labels > 0), ms

@@ -133,3 +133,19 @@ def test_unorganised_scene_is_segmented_like_the_organised_one(tmp_path: Path) -
     labels = np.asarray(flat.metadata["labels"])
     score = score_scene("flat", ground_truth(labels), predicted, labels > 0)
     assert score.found_mask == score.objects == 2
+
+
+def test_parts_are_scored_against_per_part_labels_objects_against_objects() -> None:
+    from types import SimpleNamespace
+
+    from vision.scoring import predicted_labels, scores_parts
+
+    wall, inside = np.zeros((4, 4), bool), np.zeros((4, 4), bool)
+    wall[3], inside[:3] = True, True
+    pot = SimpleNamespace(usable=True, mask=wall | inside, parts=(wall, inside))
+    box = SimpleNamespace(usable=True, mask=np.zeros((4, 4), bool), parts=())
+    assert predicted_labels([pot, box], (4, 4), parts=True).max() == 2  # the pot's two parts, no box pixel
+    assert predicted_labels([pot, box], (4, 4), parts=False).max() == 1
+    mosd = np.array([[0, 1, 20, 30]])
+    assert scores_parts(mosd) and not scores_parts(mosd, merge_parts=True)
+    assert not scores_parts(np.array([[0, 1, 2]]))  # plain ids: objects
