@@ -301,6 +301,7 @@ class ParticleTracker:
         clean = clean or (cand is not None and self._is_clean(track, cand, aligned, near_hand))
         evidence = cKDTree(cand.points) if cand is not None else tree
         whole = evidence is not None and self._covered(aligned, evidence) >= cfg.min_cover
+        jumped_to = False
         if cand is not None and evidence is not None and not (clean and whole):
             # The object jumped further than the ICP reaches (a looped showing starts again where the
             # object stood first; a frame drop under load): the shape placed on the cluster instead.
@@ -309,7 +310,7 @@ class ParticleTracker:
             jumped = self._refine(before - before.mean(axis=0) + cand.points.mean(axis=0), cand.points)
             seen_whole = self._covered(jumped, evidence) >= cfg.min_cover
             if seen_whole and self._is_clean(track, cand, jumped, near_hand):
-                aligned, clean, whole = jumped, True, True
+                aligned, clean, whole, jumped_to = jumped, True, True, True
         colors: FloatArray | None = None
         if clean and cand is not None:
             points = cand.points
@@ -325,7 +326,12 @@ class ParticleTracker:
             track.particles[:, :3] += shift
             estimate[:3] += shift
         status = self._bookkeep(
-            track, estimate, previous, seen=cand is not None or visible >= cfg.min_visible, whole=whole
+            track,
+            estimate,
+            previous,
+            seen=cand is not None or visible >= cfg.min_visible,
+            whole=whole,
+            jumped=jumped_to,
         )
         if status is TrackStatus.TRACKING and cand is None:
             status = TrackStatus.OCCLUDED
@@ -359,13 +365,20 @@ class ParticleTracker:
         previous: npt.NDArray[np.float64],
         seen: bool,
         whole: bool,
+        jumped: bool = False,
     ) -> TrackStatus:
-        """Velocity, motion history and missing count; LOST after too many frames unseen."""
+        """Velocity, motion history and missing count; LOST after too many frames unseen.
+
+        A jump (``jumped``: the object seen whole further away than the filter reaches) is no velocity:
+        carried on, it threw the next prediction as far again past the object, whose shape there
+        explained nothing, and the ICP dragged the track off (a looped showing's restart with dropped
+        frames: issue 17, F12)."""
         cfg = self.config
         track.estimate = estimate
         track.age += 1
         track.missing = 0 if seen else track.missing + 1
-        track.velocity = cfg.velocity_damping * (estimate - previous) if seen else np.zeros(4)
+        moved = seen and not jumped
+        track.velocity = cfg.velocity_damping * (estimate - previous) if moved else np.zeros(4)
         track.velocity[3] = 0.0  # yaw is not re-measured on re-anchoring: its differences are noise
         # Motion counts only where the object is seen whole: a hidden part leaves the pose to the filter,
         # which wanders (or follows an arm passing over the object); the object stays where last seen.
