@@ -53,11 +53,32 @@ ensure_venv() {  # $1 = venv dir, $2 = python, $3.. = files hashed into the stam
     return 1
 }
 
+# pip's byte-compilation of every installed module (~33,000 files, about a minute of CPU) is
+# skipped: Python compiles, and caches, only the modules that are imported, on first import.
+PIP_INSTALL=(-m pip install -q --no-compile)
+
+ensure_rasa_venv() {
+    if PY310=$(find_python 3.10); then
+        if ! ensure_venv .venv-rasa "$PY310" requirements-rasa.txt; then
+            log "installing Rasa into .venv-rasa (a few minutes, once)"
+            .venv-rasa/bin/python "${PIP_INSTALL[@]}" -r requirements-rasa.txt
+            stamp_of requirements-rasa.txt > .venv-rasa/.stamp
+            log ".venv-rasa ready"
+        fi
+    else
+        log "Python 3.10 not found: the Rasa NLU backend will report itself unavailable (the builtin backend is used)"
+    fi
+}
+
 ensure_debian_packages
 
 PY311=$(find_python 3.11) || { log "Python 3.11 not found (pyenv or python3.11 on PATH)"; exit 1; }
+# The two venvs are independent and each pip uses about one core: on a fresh machine they are
+# installed side by side, which takes about as long as the larger one alone.
+ensure_rasa_venv &
+rasa_setup=$!
 if ! ensure_venv .venv "$PY311" requirements.txt; then
-    .venv/bin/python -m pip install -q -r requirements.txt
+    .venv/bin/python "${PIP_INSTALL[@]}" -r requirements.txt
     stamp_of requirements.txt > .venv/.stamp
     log ".venv ready"
 fi
@@ -68,13 +89,4 @@ if [ "$(cat .venv/.package-stamp 2>/dev/null)" != "$(stamp_of pyproject.toml)" ]
     stamp_of pyproject.toml > .venv/.package-stamp
 fi
 
-if PY310=$(find_python 3.10); then
-    if ! ensure_venv .venv-rasa "$PY310" requirements-rasa.txt; then
-        log "installing Rasa into .venv-rasa (a few minutes, once)"
-        .venv-rasa/bin/python -m pip install -q -r requirements-rasa.txt
-        stamp_of requirements-rasa.txt > .venv-rasa/.stamp
-        log ".venv-rasa ready"
-    fi
-else
-    log "Python 3.10 not found: the Rasa NLU backend will report itself unavailable (the builtin backend is used)"
-fi
+wait "$rasa_setup" || { log ".venv-rasa setup failed"; exit 1; }
