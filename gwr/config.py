@@ -92,13 +92,21 @@ class LearnerConfig:
     """``l2`` makes ``a_T`` independent of the backbone's feature scale (see the module docstring)."""
     epochs: int = 1
     """Passes over each learning episode's views (1 = the online stream of the paper)."""
-    unknown_threshold: float = 1.1
+    unknown_threshold: float = 1.05
     """Open set: answer *unknown* when the fused distance to the nearest class exceeds this multiple of
-    that class's mean showing distance (see ``Learner``). Measured default: docs/LEARNING.md."""
-    prior_scale: float = 1.1
-    """Showing distance assumed while no class has been shown twice (normalised units). The default
-    features' measured median showing distance is 0.52 (COIL-100) / 0.68 (renders), but 0.6 here made
-    the demo's second mug unknown and left its detergent "mug" (docs/LEARNING.md): kept at 1.1."""
+    that class's open-set scale (see ``Learner``). Calibrated on the open-set protocol's trade-off
+    curve for the default features (docs/FEATURES.md, "The open set"): 1.05 keeps COIL-100's known
+    queries >= 0.95 accepted and right while >= 0.90 of never-taught ones are rejected, and the
+    renders' simulated-teacher APA >= 0.90 (at 1.0 it falls below; at 1.1 COIL rejects < 0.90)."""
+    prior_scale: float = 0.84
+    """Open-set scale of a class while no class has a measured showing distance (normalised units), so
+    ``unknown_threshold * prior_scale`` is the fused-distance cut-off of a class taught once. Calibrated
+    with ``apprentice eval oneshot`` (``gwr.evaluation.one_showing``): each showing learned alone, every
+    other showing recognised; the cut-off is the one that balances the worst of the four rates (same
+    category accepted, other categories rejected) on real photographs (COIL-100) and on the renders
+    together (docs/FEATURES.md has the curves). It is a property of the features' distance
+    distribution: other features need their own (``apprentice eval oneshot --features NAME`` prints
+    the equal-error cut-off)."""
     prior_weight: float = 1.0
     """How many showings the cross-class prior is worth when shrinking a young class's scale."""
     fit_floor: float = 1.0

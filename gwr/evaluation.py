@@ -616,3 +616,98 @@ def few_view(
         "accuracy_std": float(np.std([r["accuracy"] for r in runs])),
         "runs": runs,
     }
+
+
+# ---------------------------------------------------------------- 6. a class shown once (calibration)
+
+
+@dataclass(frozen=True)
+class OneShowingConfig:
+    curve_step: float = 0.01
+    """Spacing of the trade-off curve's cut-offs, on one fixed grid from 0 to 2 (the distances of unit
+    vectors), so that curves measured on different corpora line up (``balanced_cutoff``)."""
+    max_queries: int = 0
+    """Queries per learned showing (0: every other showing); a seeded random subset otherwise."""
+    seed: int = 0
+
+
+def one_showing(
+    data: FeatureSet, make_learner: LearnerFactory, config: OneShowingConfig | None = None
+) -> dict[str, Any]:
+    """The open set of a class taught once: what calibrates the learner's ``prior_scale``.
+
+    Every showing is learned alone by a fresh learner (one class, one showing: the robot right after
+    its first lesson); every other showing is then recognised. A showing of the same category (another
+    instance or session) should be accepted, a showing of any other category answered *unknown*.
+    Reported: the AUROC of the fused distance, the trade-off curve over absolute distance cut-offs
+    (same category accepted vs other categories rejected), the equal-error cut-off (where the two
+    rates meet), and the operating point of the learner's own rule (``known``).
+    """
+    from sklearn.metrics import roc_auc_score
+
+    config = config or OneShowingConfig()
+    showings = data.showings()
+    if len({s.label for s in showings}) < 2:
+        raise EvaluationError("the one-showing protocol needs at least 2 categories")
+    rng = np.random.default_rng(config.seed)
+    distance, same, accepted = [], [], []
+    for taught in showings:
+        learner = make_learner()
+        learner.learn(taught.label, data.features[taught.rows])
+        others = [s for s in showings if s is not taught]
+        if config.max_queries and len(others) > config.max_queries:
+            others = [others[i] for i in sorted(rng.choice(len(others), config.max_queries, replace=False))]
+        for query in others:
+            rec = learner.recognize(data.features[query.rows])
+            distance.append(float(rec.distance))
+            same.append(query.label == taught.label)
+            accepted.append(bool(rec.known))
+    d, is_same, ok = np.asarray(distance), np.asarray(same), np.asarray(accepted)
+    if is_same.all() or not is_same.any():
+        raise EvaluationError("one-showing needs two showings of a category and other categories")
+    curve = []
+    for t in np.arange(0.0, 2.0 + config.curve_step / 2, config.curve_step):
+        curve.append(
+            {
+                "cutoff": float(t),
+                "same_accepted": float((d[is_same] <= t).mean()),
+                "other_rejected": float((d[~is_same] > t).mean()),
+            }
+        )
+    fine = np.quantile(d, np.linspace(0.0, 1.0, 2001))
+    gap = [abs((d[is_same] <= t).mean() - (d[~is_same] > t).mean()) for t in fine]
+    eer_cutoff = float(fine[int(np.argmin(gap))])
+    return {
+        "pairs_same": int(is_same.sum()),
+        "pairs_other": int((~is_same).sum()),
+        "auroc": float(roc_auc_score(~is_same, d)),
+        "same_distance_quantiles": {q: float(np.quantile(d[is_same], q)) for q in (0.5, 0.9, 0.95)},
+        "other_distance_quantiles": {q: float(np.quantile(d[~is_same], q)) for q in (0.05, 0.1, 0.5)},
+        "equal_error_cutoff": eer_cutoff,
+        "equal_error_rate": float((d[is_same] > eer_cutoff).mean()),
+        "operating_point": {
+            "same_accepted": float(ok[is_same].mean()),
+            "other_rejected": float((~ok)[~is_same].mean()),
+        },
+        "tradeoff": curve,
+    }
+
+
+def balanced_cutoff(results: Sequence[dict[str, Any]]) -> dict[str, float]:
+    """The cut-off of a class taught once that serves several corpora at once (``one_showing`` results).
+
+    On the common grid of cut-offs, the worst of every corpus's two rates (same category accepted,
+    other categories rejected) is maximised: no corpus and no kind of error is sacrificed for the
+    others. Returns the cut-off and that worst rate (divide the cut-off by the learner's
+    ``unknown_threshold`` to get its ``prior_scale``).
+    """
+    if not results:
+        raise EvaluationError("balanced_cutoff needs at least one one-showing result")
+    curves = [r["tradeoff"] for r in results]
+    if len({len(c) for c in curves}) != 1:
+        raise EvaluationError("the trade-off curves were measured on different cut-off grids")
+    worst = [
+        min(min(c[i]["same_accepted"], c[i]["other_rejected"]) for c in curves) for i in range(len(curves[0]))
+    ]
+    best = int(np.argmax(worst))
+    return {"cutoff": float(curves[0][best]["cutoff"]), "worst_rate": float(worst[best])}

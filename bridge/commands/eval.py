@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 logger = logging.getLogger(__name__)
-PROTOCOLS = ("incremental", "teacher", "openset", "forgetting", "fewview")
+PROTOCOLS = ("incremental", "teacher", "openset", "forgetting", "fewview", "oneshot")
 
 
 def register(verbs: argparse._SubParsersAction) -> None:
@@ -31,6 +31,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
         "openset": "AUROC and accuracy/unknown trade-off with never-taught categories",
         "forgetting": "accuracy on the first-learned categories after learning all others",
         "fewview": "each category taught from 4 random views, every other view recognised alone",
+        "oneshot": "open set of a class taught once: same category accepted vs others rejected",
     }
     for name in PROTOCOLS:
         sub = protocols.add_parser(name, help=helps[name])
@@ -214,11 +215,13 @@ def run_protocol(protocol: str, data: Any, runs: int, seed: int) -> dict[str, An
         FewViewConfig,
         ForgettingConfig,
         IncrementalConfig,
+        OneShowingConfig,
         OpenSetConfig,
         TeacherConfig,
         few_view,
         forgetting,
         incremental_accuracy,
+        one_showing,
         open_set,
         simulated_teacher,
     )
@@ -238,6 +241,8 @@ def run_protocol(protocol: str, data: Any, runs: int, seed: int) -> dict[str, An
         return open_set(data, make_learner, OpenSetConfig(runs=runs, seed=seed))
     if protocol == "fewview":
         return few_view(data, make_learner, FewViewConfig(runs=runs, seed=seed))
+    if protocol == "oneshot":
+        return one_showing(data, make_learner, OneShowingConfig(seed=seed))
     return forgetting(data, make_learner, ForgettingConfig(runs=runs, seed=seed))
 
 
@@ -253,7 +258,7 @@ def write_plots(protocol: str, result: dict[str, Any], out: Path) -> list[Path]:
         return [plots.plot_teacher(result, out / "teacher.png")]
     if protocol == "openset":
         return [plots.plot_openset(result, out / "openset.png")]
-    if protocol == "fewview":
+    if protocol in ("fewview", "oneshot"):
         return []
     return [plots.plot_forgetting(result, out / "forgetting.png")]
 
@@ -274,6 +279,15 @@ def _summary(protocol: str, result: dict[str, Any]) -> dict[str, Any]:
         return {**head, "AUROC": result["auroc_mean"], **result["operating_point"]}
     if protocol == "fewview":
         return {**head, **{k: round(result[k], 3) for k in ("accuracy_mean", "open_accuracy_mean")}}
+    if protocol == "oneshot":
+        point = {f"default rule: {k}": round(v, 3) for k, v in result["operating_point"].items()}
+        return {
+            **head,
+            "AUROC": round(result["auroc"], 4),
+            "equal-error cut-off": round(result["equal_error_cutoff"], 3),
+            "equal-error rate": round(result["equal_error_rate"], 3),
+            **point,
+        }
     return {**head, **{k: round(result[k], 3) for k in ("before_mean", "after_mean", "drop_mean")}}
 
 

@@ -15,11 +15,13 @@ from gwr.evaluation import (
     FeatureSet,
     ForgettingConfig,
     IncrementalConfig,
+    OneShowingConfig,
     OpenSetConfig,
     TeacherConfig,
     _incremental_split,
     forgetting,
     incremental_accuracy,
+    one_showing,
     open_set,
     simulated_teacher,
 )
@@ -177,6 +179,24 @@ def test_open_set_separates_unknown_categories() -> None:
     assert tradeoff[0]["unknown_rejected"] >= tradeoff[-1]["unknown_rejected"]
     assert tradeoff[-1]["unknown_rejected"] == 0.0  # accepting everything rejects nothing
     assert len(result["runs"][0]["unknown"]) == 3
+
+
+def test_one_showing_separates_other_categories_from_a_class_taught_once() -> None:
+    """Each showing learned alone: other showings of its class land nearer than other classes'."""
+    data = gaussian_set(classes=4, instances=2, sessions=2)
+    result = one_showing(data, learner)
+    showings = 4 * 2 * 2
+    assert result["pairs_same"] == showings * 3 and result["pairs_other"] == showings * 12
+    assert result["auroc"] > 0.95 and result["equal_error_rate"] < 0.1
+    curve = result["tradeoff"]
+    assert curve[0]["same_accepted"] <= curve[-1]["same_accepted"] == 1.0
+    assert curve[-1]["other_rejected"] == 0.0 <= curve[0]["other_rejected"]
+    assert set(result["operating_point"]) == {"same_accepted", "other_rejected"}
+    # a learner that accepts everything rejects no other category
+    lenient = one_showing(data, lambda: Learner(LearnerConfig(unknown_threshold=1e6)))
+    assert lenient["operating_point"] == {"same_accepted": 1.0, "other_rejected": 0.0}
+    sampled = one_showing(data, learner, OneShowingConfig(max_queries=5))
+    assert sampled["pairs_same"] + sampled["pairs_other"] == showings * 5
 
 
 def test_forgetting_per_class_networks_do_not_forget_separable_classes() -> None:
