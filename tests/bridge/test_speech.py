@@ -42,7 +42,7 @@ from bridge.speech.open_evaluation import NEW_OBJECT_NAMES, name_right
 from bridge.speech.open_vocabulary import OpenVocabularyRecognizer, _reconciled, transcribe_file
 from bridge.speech.tts import EspeakSpeaker, SpeechOutputError
 from bridge.speech.vad import utterances
-from bridge.speech.whisper import WhisperResult, WhisperUnavailable, hotwords
+from bridge.speech.whisper import WhisperResult, WhisperUnavailable, hotwords, without_loop
 from dialogue.config import DialogueConfig
 from nlu import corpus
 from vision.synthetic import list_categories
@@ -309,6 +309,21 @@ def test_hotwords_keep_the_most_recent_labels_within_the_prompt() -> None:
     assert hotwords(["mug", "tea kettle"]) == "mug, tea kettle"
     many = hotwords([f"label number {i}" for i in range(200)])
     assert many is not None and len(many) <= 600 and many.endswith("label number 199")
+
+
+@pytest.mark.parametrize(
+    ("decoded", "kept"),
+    [
+        ("it's a fork it's a fork it's a fork", "it's a fork"),
+        ("it's a dark screw it's a dark screw it", "it's a dark screw"),  # cut short by the length cap
+        ("bye bye", "bye bye"),  # a one-word phrase twice is a phrase
+        ("no no no", "no"),
+        ("this is a mug", "this is a mug"),
+        ("this is a tea kettle this is", "this is a tea kettle this is"),  # not a whole repeat
+    ],
+)
+def test_a_decoder_loop_is_cut_to_one_phrase(decoded: str, kept: str) -> None:
+    assert without_loop(decoded) == kept
 
 
 def _grammar_said(text: str, confidence: float = 0.9) -> Transcript:
