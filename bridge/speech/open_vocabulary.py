@@ -8,10 +8,10 @@ heard right*, so it is the router:
 * a complete grammar sentence heard with confidence >= ``accept`` ("what is this", "yes", "this is a
   mug") is taken as it is: commands and known names stay fast and exact;
 * everything else — a name the grammar does not list (measured: 57 of 60 new names scored < 0.5), the
-  n-best rescue, the LM fallback, any low confidence — is transcribed again by Whisper, biased towards
-  the known labels (``hotwords``). When Whisper and the grammar heard the same sentence with a similar
-  name ("this is a tea kettle" / "this is a tea cattle"), the grammar's known spelling wins; otherwise
-  Whisper's words do.
+  n-best rescue, no grammar sentence at all, any low confidence — is transcribed again by Whisper,
+  biased towards the known labels (``hotwords``). When Whisper and the grammar heard the same
+  sentence with a similar name ("this is a tea kettle" / "this is a tea cattle"), the grammar's known
+  spelling wins; otherwise Whisper's words do.
 
 Measured (docs/SPEECH.md): sending every sentence that names an object to Whisper, as first built, cost
 in-grammar word accuracy (0.833 -> 0.72: Whisper tiny hears espeak's "box of cookies" as "mark some
@@ -48,7 +48,9 @@ class OpenVocabularyRecognizer:
         whisper: WhisperConfig | None = None,
         accept: float = ACCEPT,
     ) -> None:
-        self.grammar_recognizer = SpeechRecognizer(grammar, asr)
+        # No trigram-LM fallback: what the grammar cannot parse goes to Whisper, which hears it better
+        # (the LM search cost ~0.5 s of CPU for a transcript Whisper replaced anyway).
+        self.grammar_recognizer = SpeechRecognizer(grammar, asr or AsrConfig(lm_fallback=False))
         self.whisper = WhisperRecognizer(whisper)
         self.labels: tuple[str, ...] = grammar.labels
         self.accept = accept
