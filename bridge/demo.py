@@ -3,8 +3,9 @@
 The teacher is a scripted person who answers truthfully about what the camera shows: it names an
 object the robot does not know, says "Yes." to a right answer and corrects a wrong one ("No, it's
 laundry detergent."). Its next line depends on the dialogue state, so the conversation holds
-whatever the learner answers. It runs the dialogue manager against the real components (camera,
-vision, NLU, memory) over Zenoh, exactly as ``test-dialogues`` does.
+whatever the learner answers. It runs the real dialogue node against the real components (camera,
+vision, NLU, memory) over Zenoh, exactly as ``test-dialogues`` does: the teacher speaks on
+``speech/in`` and waits for the node's idle signal before answering.
 """
 
 from __future__ import annotations
@@ -22,25 +23,20 @@ import zenoh
 from PIL import Image
 
 from bridge import protocol
-from bridge.ports import (
-    CollectedViews,
-    Timeouts,
-    ZenohMemory,
-    ZenohSpeech,
-)
+from bridge.ports import CollectedViews
 from bridge.recording import SessionRecorder
-from bridge.world import ROBOT, RobotService, ScriptedWorld
+from bridge.world import ROBOT, RobotService, ScriptedRobot
 from dialogue import machine
 from dialogue.machine import DialogueManager
-from dialogue.ports import LabelSimilarity
+from dialogue.ports import KnownLabel, LabelSimilarity, Memory, Ports, Recognition, Speech
 from dialogue.script import CameraSource, Script
 from dialogue.templates import with_article
+from vision.sources.spec import synthetic_spec
 
 log = logging.getLogger(__name__)
 MAX_EXCHANGES = 8
 FINISHED = "I finished learning the "
 SETTLE_TIMEOUT_S = 90.0
-QUIET_S = 0.4
 
 
 @dataclass(frozen=True)
@@ -57,7 +53,7 @@ class Showing:
 
     @property
     def scene(self) -> str:
-        return f"synthetic:{self.category}/{self.instance}@{self.session}"
+        return synthetic_spec(self.category, self.instance, self.session)
 
 
 @dataclass(frozen=True)
@@ -136,29 +132,41 @@ class DemoReport:
 
 
 class _Voice:
-    """The robot's Speech port for the demo: publishes on speech/out and keeps the transcript."""
+    """The robot's Speech port for the demo: keeps the transcript, then publishes on speech/out."""
 
-    def __init__(self, inner: ZenohSpeech, report: DemoReport, started: float) -> None:
+    def __init__(self, inner: Speech, report: DemoReport, started: float) -> None:
         self.inner = inner
         self.report = report
         self.started = started
 
     def say(self, text: str) -> None:
-        self.inner.say(text)
         self.report.lines.append(Line("robot", text, time.perf_counter() - self.started))
+        self.inner.say(text)
 
 
-class _RecordingMemory(ZenohMemory):
+class _RecordingMemory:
     """The memory port, also keeping the crops each label was learned from (for the summary)."""
 
-    def __init__(self, client: object, report: DemoReport) -> None:
-        super().__init__(client, ROBOT, Timeouts())  # type: ignore[arg-type]
+    def __init__(self, inner: Memory, report: DemoReport) -> None:
+        self.inner = inner
         self.report = report
 
     def learn(self, label: str, views: Sequence[object]) -> None:
-        super().learn(label, views)
+        self.inner.learn(label, views)
         strips = [v.preview_png for v in views if isinstance(v, CollectedViews) and v.preview_png]
         self.report.previews.setdefault(label, []).extend(strips)
+
+    def recognise(self, views: object) -> Recognition:
+        return self.inner.recognise(views)
+
+    def forget(self, label: str) -> bool:
+        return self.inner.forget(label)
+
+    def labels(self) -> list[KnownLabel]:
+        return self.inner.labels()
+
+    def alias(self, alias: str, label: str) -> None:
+        self.inner.alias(alias, label)
 
 
 def run_demo(
@@ -184,67 +192,63 @@ def _run_plan(
     service: RobotService, similarity: LabelSimilarity | None, plan: Sequence[Step], report: DemoReport
 ) -> None:
     started = time.perf_counter()
-    world = ScriptedWorld(service, Script(name="demo", turns=()), similarity)
-    perception = world.perception
-    perception.previews = True
-    base = world.ports()  # the scripted world's Zenoh ports, with a memory and a voice that also report
-    ports = dataclasses.replace(
-        base,
-        memory=_RecordingMemory(service.client, report),
-        speech=_Voice(base.speech, report, started),  # type: ignore[arg-type]
+
+    def reporting(ports: Ports) -> Ports:  # the dialogue node's ports, with a memory and a voice that report
+        return dataclasses.replace(
+            ports,
+            memory=_RecordingMemory(ports.memory, report),
+            speech=_Voice(ports.speech, report, started),
+        )
+
+    robot = ScriptedRobot(
+        service, Script(name="demo", turns=()), similarity, previews=True, ports_hook=reporting
     )
-    manager = DialogueManager(ports)
-    world.attach(manager)
     teacher = _Teacher(service.client.declare_publisher(protocol.key(ROBOT, protocol.SPEECH_IN)))
     try:
         for step in plan:
-            _play(step, manager, world, teacher, report, started)
+            _play(step, robot, teacher, report, started)
         report.knowledge = [
-            {"label": k.label, "aliases": list(k.aliases), "views": k.views} for k in ports.memory.labels()
+            {"label": k.label, "aliases": list(k.aliases), "views": k.views} for k in robot.known()
         ]
     finally:
         teacher.publisher.undeclare()
-        world.close()
+        robot.close()
     report.duration_s = time.perf_counter() - started
 
 
 @dataclass
 class _Teacher:
-    """The teacher's voice: what it says goes to the manager and, as typed input, on ``speech/in``
-    (so that a recording of the session holds it, and a replay can say it again)."""
+    """The teacher's voice: typed input on ``speech/in``, which the dialogue node hears (and a
+    recording of the session holds, so that a replay can say it again)."""
 
     publisher: zenoh.Publisher
+    said: int = 0
 
-    def say(self, manager: DialogueManager, text: str) -> None:
-        self.publisher.put(protocol.dumps(protocol.SpeechIn(text, stamp=time.time()).to_json()))
-        manager.on_user_utterance(text)
+    def say(self, text: str) -> None:
+        self.publisher.put(protocol.SpeechIn(text, stamp=time.time()).encode())
+        self.said += 1
 
 
-def _play(
-    step: Step,
-    manager: DialogueManager,
-    world: ScriptedWorld,
-    teacher: _Teacher,
-    report: DemoReport,
-    started: float,
-) -> None:
-    world.show(CameraSource("synthetic", step.showing.category, step.showing.instance, step.showing.session))
-    report.lines.append(Line("show", step.showing.scene, time.perf_counter() - started))
+def _play(step: Step, robot: ScriptedRobot, teacher: _Teacher, report: DemoReport, started: float) -> None:
+    showing = step.showing
+    robot.show(CameraSource("synthetic", showing.category, showing.instance, showing.session))
+    report.lines.append(Line("show", showing.scene, time.perf_counter() - started))
     utterance: str | None = step.opening
     asked = step.opening == "What is this?"
-    known = any(k.label == step.showing.label for k in manager.ports.memory.labels())
+    known = any(k.label == showing.label for k in robot.known())
+    manager = robot.manager
     for _ in range(MAX_EXCHANGES):
         if utterance is None:
             return
         report.lines.append(Line("user", utterance, time.perf_counter() - started))
-        teacher.say(manager, utterance)
-        _settle(manager, report)
+        teacher.say(utterance)
+        # Until the robot has heard it and finished collecting views and saying all it will say.
+        if not robot.node.wait_idle(SETTLE_TIMEOUT_S, heard=teacher.said):
+            log.warning("the robot was still busy after %.0f s", SETTLE_TIMEOUT_S)
         if asked and manager.state in (machine.AWAITING_FEEDBACK, machine.ASKING_NAME):
-            report.recognitions.append(
-                Recognised(step.showing.scene, step.showing.label, manager.recognised, known)
-            )
+            report.recognitions.append(Recognised(showing.scene, showing.label, manager.recognised, known))
             asked = False
-        utterance = _answer(manager, step.showing.label)
+        utterance = _answer(manager, showing.label)
 
 
 def _answer(manager: DialogueManager, truth: str) -> str | None:
@@ -261,19 +265,6 @@ def _answer(manager: DialogueManager, truth: str) -> str | None:
     if state == machine.DOUBTING_NAME:  # "Is it really a banana?": the taught name is the truth
         return "Yes."
     return None
-
-
-def _settle(manager: DialogueManager, report: DemoReport) -> None:
-    """Wait until the robot has finished collecting views and said all it will say."""
-    deadline = time.monotonic() + SETTLE_TIMEOUT_S
-    heard, quiet_since = len(report.lines), time.monotonic()
-    while time.monotonic() < deadline:
-        time.sleep(0.05)
-        if len(report.lines) != heard:
-            heard, quiet_since = len(report.lines), time.monotonic()
-        if not manager.busy and time.monotonic() - quiet_since >= QUIET_S:
-            return
-    log.warning("the robot was still busy after %.0f s", SETTLE_TIMEOUT_S)
 
 
 def format_transcript(report: DemoReport) -> str:

@@ -37,6 +37,7 @@ from mcap.records import Footer, Message, Statistics
 from mcap.stream_reader import CRCValidationError, StreamReader
 
 from bridge import protocol
+from bridge.nodes.dialogue import DialogueNode
 from vision.frame import FrameDecodeError, decode_header
 from vision.recording import FRAME_KEY, Record, RecordingError, SessionReader
 
@@ -183,9 +184,12 @@ class _Listener:
             subscriber.undeclare()
 
 
-def replay(path: Path, client: zenoh.Session, robot: str, speed: float | None) -> ReplayResult:
-    """Publish the recording at ``path`` to the robot's running nodes and compare the answers."""
-    with _Replayer(client, robot) as replayer:
+def replay(
+    path: Path, client: zenoh.Session, robot: str, speed: float | None, dialogue: DialogueNode
+) -> ReplayResult:
+    """Publish the recording at ``path`` to the robot's running nodes and compare the answers;
+    ``dialogue``: the replayed robot's dialogue node, whose idle signal ends the replay."""
+    with _Replayer(client, robot, dialogue) as replayer:
         replayer.run(path, speed)
         return replayer.result()
 
@@ -203,8 +207,10 @@ class Cue:
 class _Replayer:
     """Publishes a recording's inputs and collects the turns; one replay."""
 
-    def __init__(self, client: zenoh.Session, robot: str) -> None:
+    def __init__(self, client: zenoh.Session, robot: str, dialogue: DialogueNode) -> None:
+        self.dialogue = dialogue
         self.listener = _Listener(client, robot)
+        self.said_before = dialogue.said  # lines the node said before the replay listened
         self.frames_out = client.declare_publisher(protocol.key(robot, protocol.CAMERA_RGBD))
         self.speech_out = client.declare_publisher(protocol.key(robot, protocol.SPEECH_IN))
         self.turns = [Turn(user=None)]
@@ -262,7 +268,10 @@ class _Replayer:
 
     def result(self) -> ReplayResult:
         self.listener.wait_lines(self.recorded_lines, self.timeout)
-        time.sleep(0.5)  # anything the robot says beyond the recording still counts as a mismatch
+        # Anything the robot says beyond the recording still counts as a mismatch: once the dialogue
+        # is idle it says nothing more, and each line it said is awaited here.
+        self.dialogue.wait_idle(self.timeout)
+        self.listener.wait_lines(self.dialogue.said - self.said_before, self.timeout)
         _assign(self.turns, self.listener.said)
         return ReplayResult(self.turns, [], self.frames)
 

@@ -1,12 +1,12 @@
-"""Scripted dialogues against the real components: the robot's nodes on Zenoh, the manager as a client.
+"""Scripted dialogues against the real components: the robot's nodes on Zenoh, the real dialogue node.
 
 ``RobotService`` runs the camera, vision, NLU and memory nodes on one Zenoh session (listening on a
-loopback port) and talks to them from a second, client session — the same key expressions and the
-same node code as a deployment across machines. It is long-lived: spaCy, the NLU model and the
-feature backbone load once for a whole run of scripts, and each script gets a fresh memory file.
-``ScriptedWorld`` is the checker's ``ScriptWorld`` for one script: it teaches the script's
-``knowledge:`` through the real path (camera → vision → features → memory) and gives the manager the
-Zenoh ports of bridge.ports.
+loopback port) and sets up scenes and teaching from a second, client session — the same key
+expressions and the same node code as a deployment across machines. It is long-lived: spaCy, the
+NLU model and the feature backbone load once for a whole run of scripts, and each script gets a
+fresh memory file. ``ScriptedRobot`` is the checker's ``ScriptRobot`` for one script (and the
+demo's robot): it teaches the script's ``knowledge:`` through the real path (camera → vision →
+features → memory), then starts the ``DialogueNode`` a deployment runs, and waits on its idle signal.
 """
 
 from __future__ import annotations
@@ -17,11 +17,9 @@ import logging
 import socket
 import tempfile
 import threading
-import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import zenoh
 
@@ -29,28 +27,18 @@ from bridge import protocol
 from bridge.config import ZenohSettings
 from bridge.node import Node, wait_alive
 from bridge.nodes.camera import EMPTY_SCENE, CameraNode
+from bridge.nodes.dialogue import DialogueNode, PortsHook
 from bridge.nodes.memory import MemoryNode
-from bridge.ports import (
-    Client,
-    CollectedViews,
-    Timeouts,
-    ZenohMemory,
-    ZenohPerception,
-    ZenohSpeech,
-    ZenohStateListener,
-    ZenohUnderstanding,
-    collected_views,
-)
+from bridge.ports import Client, CollectedViews, Timeouts, ZenohMemory, collected_views
 from bridge.service import ServiceConfig, camera_options, factories
-from dialogue.checker import ScriptWorld
+from dialogue.clock import OffsetClock
 from dialogue.machine import DialogueManager
-from dialogue.ports import LabelSimilarity, PortError, Ports
-from dialogue.script import CameraSource, Script, ScriptError, label_of
+from dialogue.ports import KnownLabel, LabelSimilarity, PortError, Ports, Speech, Understood
+from dialogue.script import CameraSource, Script, label_of
 from gwr.config import LearnerConfig
 
 log = logging.getLogger(__name__)
 ROBOT = "scripted"
-WORLD_SETTINGS = frozenset({"open_set", "similarity", "showing_frames"})
 STARTUP_TIMEOUT_S = 120.0
 SCENE_TIMEOUT_S = 20.0
 SCENE_FRAMES = 2  # processed frames of the bare table before the user speaks
@@ -177,17 +165,25 @@ class TableWatch:
     def __init__(self, client: zenoh.Session) -> None:
         self._objects: tuple[protocol.SeenObject, ...] = ()
         self._frames = 0
+        self._stamp = 0.0  # of the newest report
         self._changed = threading.Condition()
         self._subscriber = client.declare_subscriber(
             protocol.key(ROBOT, protocol.VISION_OBJECTS), lambda s: self._update(s.payload.to_bytes())
         )
 
     def _update(self, payload: bytes) -> None:
-        objects = protocol.VisionObjects.parse(payload).objects
+        message = protocol.VisionObjects.parse(payload)
         with self._changed:
-            self._objects = tuple(o for o in objects if o.track_id is not None)
+            self._objects = tuple(o for o in message.objects if o.track_id is not None)
             self._frames += 1
+            self._stamp = max(self._stamp, message.stamp)
             self._changed.notify_all()
+
+    @property
+    def stamp(self) -> float:
+        """The frame stamp of vision's newest report."""
+        with self._changed:
+            return self._stamp
 
     def wait(self, done: Callable[[tuple[protocol.SeenObject, ...]], bool], frames: int) -> bool:
         """Until a processed frame's tracked objects satisfy ``done``, for at most ``frames`` frames."""
@@ -205,91 +201,118 @@ class TableWatch:
         self._subscriber.undeclare()
 
 
-class ScriptedWorld:
-    """One script's view of the robot service (the checker's ScriptWorld)."""
+class _Said:
+    """The manager's Speech port wrapped: keeps the transcript in this process, then passes it on."""
 
-    synchronous = False
+    def __init__(self, inner: Speech, said: list[str]) -> None:
+        self.inner = inner
+        self.said = said
 
-    def __init__(self, service: RobotService, script: Script, similarity: LabelSimilarity | None) -> None:
-        settings = script.world_settings
-        unknown = sorted(set(settings) - WORLD_SETTINGS)
-        if unknown:
-            raise ScriptError(f"{script.path} ({script.name}): unknown world setting(s) {unknown}")
+    def say(self, text: str) -> None:
+        self.said.append(text)
+        self.inner.say(text)
+
+
+class ScriptedRobot:
+    """One script's robot (the checker's ScriptRobot): the service's nodes, taught the script's
+    ``knowledge:`` and showing its ``camera:``, and a dialogue node — the one a deployment runs — with
+    the script's settings, a clock a ``wait:`` moves and a fresh manager."""
+
+    def __init__(
+        self,
+        service: RobotService,
+        script: Script,
+        similarity: LabelSimilarity | None,
+        *,
+        previews: bool = False,
+        ports_hook: PortsHook | None = None,
+    ) -> None:
+        """``previews`` and ``ports_hook``: as DialogueNode's (the demo keeps the crops it taught)."""
+        settings = script.checked_world_settings()
         self.service = service
-        self.similarity = similarity if settings.get("similarity", True) else None
         learner = LearnerConfig()
         if settings.get("open_set") is False:
             learner = dataclasses.replace(learner, unknown_threshold=float("inf"))
-        self.showing_frames = _showing_frames(settings)
+        self.showing_frames: int | None = settings.get("showing_frames")
         service.fresh_memory(learner)
         for item in script.knowledge:
-            service.teach(label_of(item.label), _scene(item.source))
-        service.show(_scene(script.camera), self._frames_of(script.camera))
-        client, timeouts = service.client, Timeouts()
-        self.perception = ZenohPerception(client, ROBOT, timeouts)
-        self._ports = Ports(
-            understanding=ZenohUnderstanding(client, ROBOT, timeouts),
-            perception=self.perception,
-            memory=ZenohMemory(client, ROBOT, timeouts),
-            speech=ZenohSpeech(client.declare_publisher(protocol.key(ROBOT, protocol.SPEECH_OUT)), time.time),
-            listener=ZenohStateListener(
-                client.declare_publisher(protocol.key(ROBOT, protocol.DIALOGUE_STATE))
-            ),
-            similarity=self.similarity,
+            service.teach(label_of(item.label), str(item.source))
+        service.show(str(script.camera), self._frames_of(script.camera))
+        self.said: list[str] = []
+
+        def hook(ports: Ports) -> Ports:
+            ports = dataclasses.replace(ports, speech=_Said(ports.speech, self.said))
+            return ports if ports_hook is None else ports_hook(ports)
+
+        self.node = DialogueNode(
+            service.robot_session,
+            ROBOT,
+            config=script.config(),
+            similarity=similarity if settings.get("similarity", True) else None,
+            clock=OffsetClock(),
+            previews=previews,
+            ports_hook=hook,
         )
-        self._subscribers: list[Any] = []
+        self.node.start()
+        try:
+            self._scene_current()
+        except BaseException:
+            self.node.close()
+            raise
 
-    def ports(self) -> Ports:
-        return self._ports
+    @property
+    def manager(self) -> DialogueManager:
+        assert self.node.manager is not None
+        return self.node.manager
 
-    def attach(self, manager: DialogueManager) -> None:
-        self.perception.on_progress = manager.on_views_progress
-        self.perception.on_collected = manager.on_views_collected
-        self.perception.on_scene = manager.on_scene
-        client = self.service.client
-        self._subscribers = [
-            client.declare_subscriber(
-                protocol.key(ROBOT, protocol.VISION_OBJECTS),
-                lambda s: self.perception.update_scene(protocol.VisionObjects.parse(s.payload.to_bytes())),
-            ),
-            client.declare_subscriber(
-                protocol.key(ROBOT, protocol.VISION_PROGRESS),
-                lambda s: self.perception.progress(protocol.CollectProgress.parse(s.payload.to_bytes())),
-            ),
-        ]
-        self.service.table.wait(lambda objects: True, 1)  # the manager's scene is current
+    @property
+    def state(self) -> str:
+        return str(self.manager.state)
+
+    def hear(
+        self,
+        text: str,
+        source: str = "typed",
+        confidence: float | None = None,
+        understood: Understood | None = None,
+    ) -> None:
+        self.node.hear(text, source, confidence, understood)
+
+    def advance(self, seconds: float) -> None:
+        self.node.advance(seconds)
 
     def show(self, camera: CameraSource) -> None:
-        self.service.show(_scene(camera), self._frames_of(camera))
+        self.service.show(str(camera), self._frames_of(camera))
+        self._scene_current()
+
+    def settle(self, timeout_s: float, lines: int = 0) -> bool:
+        return self.node.wait_idle(timeout_s, expected=lambda: len(self.said) >= lines)
+
+    def known(self) -> list[KnownLabel]:
+        return self.manager.ports.memory.labels()
+
+    def close(self) -> None:
+        self.node.close()
+
+    def _scene_current(self) -> None:
+        """Until the dialogue's scene comes from vision's newest report (what the camera now shows)."""
+        if not self.node.scene_after(self.service.table.stamp, SCENE_TIMEOUT_S):
+            log.warning("the dialogue saw no frame within %.0f s", SCENE_TIMEOUT_S)
 
     def _frames_of(self, camera: CameraSource) -> int | None:
         """``showing_frames``: an object is shown for that many frames, then taken away."""
         return None if camera.empty else self.showing_frames
 
-    def close(self) -> None:
-        for subscriber in self._subscribers:
-            subscriber.undeclare()
-        self._subscribers.clear()
 
+def robot_factory(
+    service: RobotService, similarity: LabelSimilarity | None
+) -> Callable[[Script], ScriptedRobot]:
+    """The checker's world factory: each script gets a ScriptedRobot on ``service``."""
 
-def world_factory(service: RobotService, similarity: LabelSimilarity | None) -> Any:
-    def make(script: Script) -> ScriptWorld:
-        return ScriptedWorld(service, script, similarity)
+    def make(script: Script) -> ScriptedRobot:
+        return ScriptedRobot(service, script, similarity)
 
     return make
-
-
-def _showing_frames(settings: dict[str, Any]) -> int | None:
-    value = settings.get("showing_frames")
-    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
-        raise ScriptError(f"showing_frames must be a whole number of frames >= 1, got {value!r}")
-    return value
-
-
-def _scene(source: CameraSource) -> str:
-    if source.kind == "synthetic" and source.empty:
-        return "synthetic:empty"
-    return str(source)
 
 
 @contextlib.contextmanager

@@ -1,15 +1,21 @@
-"""Runs scripted dialogues against a ``DialogueManager`` and compares transcripts.
+"""Runs scripted dialogues against a dialogue manager and compares transcripts.
 
-The checker knows nothing of how the components are reached: a *world factory* builds, for each script,
-the ports (real NLU, vision and learner over Zenoh in the bridge; in-process simulations in
-``dialogue.simulated``), already taught the script's ``knowledge:`` and showing its ``camera:``.
+The checker knows nothing of how the components are reached: a *world factory* builds, for each
+script, either
+
+* a ``ScriptRobot``: a running dialogue manager the checker talks to (the bridge's: the real
+  dialogue node on Zenoh, with the real NLU, vision and learner), or
+* a ``ScriptWorld``: ports (in-process simulations in ``dialogue.simulated``), on which the checker
+  runs a manager itself, on the same ``dialogue.loop.EventLoop`` the dialogue node runs.
+
+Either way the world is already taught the script's ``knowledge:`` and shows its ``camera:``.
 
     results = run_scripts(load_scripts("corpora/dialogues/paper.yml"), factory)
     print(format_report(results))      # expected vs actual for failures, then "N passed, N failed"
 
 Each user/show/wait turn is one event; the robot lines listed after it (in the same turn and in following
-robot-only turns) must be exactly what the robot says before the next event. For asynchronous worlds the
-checker waits until the expected number of lines arrived and nothing more comes for ``quiet_s``.
+robot-only turns) must be exactly what the robot says before the next event. After each event the checker
+waits until the robot is idle (``EventLoop.wait_idle``: nothing queued or running, no collection in flight).
 """
 
 from __future__ import annotations
@@ -21,18 +27,18 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from dialogue.clock import OffsetClock
+from dialogue.loop import AWAIT_OBJECT_S, EventLoop
 from dialogue.machine import DialogueManager
-from dialogue.ports import Ports
+from dialogue.ports import KnownLabel, Ports, Understood
 from dialogue.script import CameraSource, Expected, Script, Turn, label_of
 
 log = logging.getLogger(__name__)
-AWAIT_OBJECT_S = 2.0  # no view for this long while learning: the robot waits for the object
 
 
 class ScriptWorld(Protocol):
-    """The robot's components as one script needs them."""
+    """The robot's components as one script needs them, as ports the checker runs a manager on."""
 
-    synchronous: bool  # True when every port answers within the call (no waiting needed)
+    synchronous: bool  # True when every port answers within the call (a pending collection waits for a show)
 
     def ports(self) -> Ports: ...
 
@@ -45,7 +51,34 @@ class ScriptWorld(Protocol):
     def close(self) -> None: ...
 
 
-WorldFactory = Callable[[Script], ScriptWorld]
+class ScriptRobot(Protocol):
+    """A running dialogue manager, as one script talks to it."""
+
+    said: list[str]  # every line the robot said, in order
+
+    @property
+    def state(self) -> str: ...
+
+    def hear(self, text: str, source: str, confidence: float | None, understood: Understood | None) -> None:
+        """The user says ``text`` (``understood``: the NLU result the script forces)."""
+        ...
+
+    def advance(self, seconds: float) -> None:
+        """Time passes: the manager's clock moves ahead and what became due fires."""
+        ...
+
+    def show(self, camera: CameraSource) -> None: ...
+
+    def settle(self, timeout_s: float, lines: int) -> bool:
+        """Wait until the robot is idle; ``lines``: how many lines the script expects by then."""
+        ...
+
+    def known(self) -> list[KnownLabel]: ...
+
+    def close(self) -> None: ...
+
+
+WorldFactory = Callable[[Script], "ScriptWorld | ScriptRobot"]
 
 
 @dataclass(frozen=True)
@@ -82,26 +115,88 @@ class _Recorder:
             say(text)
 
 
+class InProcessRobot:
+    """A ``ScriptRobot`` made of a ``ScriptWorld``'s ports: a manager on an event loop of its own."""
+
+    def __init__(self, world: ScriptWorld, script: Script) -> None:
+        self.world = world
+        ports = world.ports()
+        self.recorder = _Recorder(ports.speech)
+        self.said = self.recorder.said
+        self.clock = OffsetClock()
+        self.memory = ports.memory
+        self.manager = DialogueManager(
+            Ports(
+                understanding=ports.understanding,
+                perception=ports.perception,
+                memory=ports.memory,
+                speech=self.recorder,
+                listener=ports.listener,
+                similarity=ports.similarity,
+            ),
+            config=script.config(),
+            clock=self.clock,
+        )
+        world.attach(self.manager)
+        self.loop = EventLoop(self.manager, name="checker:events")
+
+    @property
+    def state(self) -> str:
+        return str(self.manager.state)
+
+    def hear(self, text: str, source: str, confidence: float | None, understood: Understood | None) -> None:
+        self.loop.post(self.manager.on_user_utterance, text, source, confidence, understood)
+
+    def advance(self, seconds: float) -> None:
+        self.loop.post(self.clock.advance, seconds)
+        self.loop.post(self.manager.tick)
+
+    def show(self, camera: CameraSource) -> None:
+        self.loop.call(self.world.show, camera)  # a scene change is an event of the manager's
+
+    def settle(self, timeout_s: float, lines: int) -> bool:
+        # Ports that answer within the call: a collection still pending waits for the next showing.
+        await_object_s = 0.0 if getattr(self.world, "synchronous", False) else AWAIT_OBJECT_S
+        return self.loop.wait_idle(
+            timeout_s, expected=lambda: len(self.said) >= lines, await_object_s=await_object_s
+        )
+
+    def known(self) -> list[KnownLabel]:
+        return self.memory.labels()
+
+    def close(self) -> None:
+        self.loop.close()
+        self.world.close()
+
+
 def run_script(
-    script: Script, world_factory: WorldFactory, *, settle_timeout_s: float = 60.0, quiet_s: float = 0.3
+    script: Script, world_factory: WorldFactory, *, settle_timeout_s: float = 60.0
 ) -> ScriptResult:
     """Run one dialogue; never raises for a failing dialogue (the result says what went wrong)."""
     started = time.perf_counter()
     result = ScriptResult(script)
     try:
         world = world_factory(script)
+        robot = _robot(world, script)
     except Exception as exc:  # a world that cannot start fails this dialogue, not the whole run
         result.problems.append(f"could not set up the components: {exc}")
         return result
     try:
-        _run(script, world, result, settle_timeout_s, 0.0 if world.synchronous else quiet_s)
+        _run(script, robot, result, settle_timeout_s)
     except Exception as exc:
         log.exception("dialogue %r crashed", script.name)
         result.problems.append(f"crashed: {type(exc).__name__}: {exc}")
     finally:
-        world.close()
+        robot.close()
         result.duration_s = time.perf_counter() - started
     return result
+
+
+def _robot(world: ScriptWorld | ScriptRobot, script: Script) -> ScriptRobot:
+    """A world that runs its own manager is talked to; one that only gives ports gets a manager here."""
+    if hasattr(world, "hear"):
+        return world  # type: ignore[return-value]
+    return InProcessRobot(world, script)
 
 
 def run_scripts(
@@ -110,39 +205,24 @@ def run_scripts(
     return [run_script(s, world_factory, **options) for s in scripts]
 
 
-def _run(script: Script, world: ScriptWorld, result: ScriptResult, settle_s: float, quiet_s: float) -> None:
-    ports = world.ports()
-    recorder = _Recorder(ports.speech)
-    clock = OffsetClock()
-    manager = DialogueManager(
-        Ports(
-            understanding=ports.understanding,
-            perception=ports.perception,
-            memory=ports.memory,
-            speech=recorder,
-            listener=ports.listener,
-            similarity=ports.similarity,
-        ),
-        config=script.config(),
-        clock=clock,
-    )
-    world.attach(manager)
+def _run(script: Script, robot: ScriptRobot, result: ScriptResult, settle_s: float) -> None:
     heard = 0
     for event, expected in _events(script.turns):
         if event is not None:
             result.lines.extend(_announce(event))
             if event.wait is not None:
-                clock.advance(event.wait)
+                robot.advance(event.wait)
             if event.show is not None:
-                world.show(event.show)
+                robot.show(event.show)
             if event.user is not None:
                 source = "asr" if event.confidence is not None else "typed"
-                manager.on_user_utterance(event.user, source, event.confidence, event.nlu)
-        _settle(manager, recorder, heard + len(expected), world.synchronous, settle_s, quiet_s)
-        said = recorder.said[heard:]
-        heard = len(recorder.said)
+                robot.hear(event.user, source, event.confidence, event.nlu)
+        if not robot.settle(settle_s, heard + len(expected)):
+            log.warning("dialogue %r: the robot was still busy after %.0f s", script.name, settle_s)
+        said = robot.said[heard:]
+        heard = len(robot.said)
         result.lines.extend(_compare(expected, said))
-    _check_end(script, manager, ports, result)
+    _check_end(script, robot, result)
 
 
 def _events(turns: tuple[Turn, ...]) -> list[tuple[Turn | None, list[Expected]]]:
@@ -166,34 +246,6 @@ def _announce(turn: Turn) -> list[TranscriptLine]:
     return lines
 
 
-def _settle(
-    manager: DialogueManager,
-    recorder: _Recorder,
-    wanted: int,
-    synchronous: bool,
-    limit_s: float,
-    quiet_s: float,
-) -> None:
-    """Let in-flight work finish: until the wanted number of lines came and then ``quiet_s`` of silence.
-
-    A learning collection that has seen no view for ``AWAIT_OBJECT_S`` is waiting for the user to show
-    the object, which is the script's next event: the checker goes on instead of waiting it out."""
-    manager.tick()
-    if synchronous:
-        return
-    deadline = time.monotonic() + limit_s
-    last_count, last_change = len(recorder.said), time.monotonic()
-    while time.monotonic() < deadline:
-        manager.tick()
-        now = time.monotonic()
-        if len(recorder.said) != last_count:
-            last_count, last_change = len(recorder.said), now
-        waiting = manager.awaiting_object and now - last_change >= AWAIT_OBJECT_S
-        if last_count >= wanted and now - last_change >= quiet_s and (not manager.busy or waiting):
-            return
-        time.sleep(0.01)
-
-
 def _compare(expected: list[Expected], said: list[str]) -> list[TranscriptLine]:
     lines = []
     for i in range(max(len(expected), len(said))):
@@ -204,9 +256,9 @@ def _compare(expected: list[Expected], said: list[str]) -> list[TranscriptLine]:
     return lines
 
 
-def _check_end(script: Script, manager: DialogueManager, ports: Ports, result: ScriptResult) -> None:
+def _check_end(script: Script, robot: ScriptRobot, result: ScriptResult) -> None:
     if script.expect_knowledge is not None or script.expect_aliases is not None:
-        known = ports.memory.labels()
+        known = robot.known()
         labels = tuple(sorted({label_of(k.label) for k in known}))
         if script.expect_knowledge is not None and labels != script.expect_knowledge:
             result.problems.append(f"knowledge: expected {list(script.expect_knowledge)}, got {list(labels)}")
@@ -214,8 +266,8 @@ def _check_end(script: Script, manager: DialogueManager, ports: Ports, result: S
             aliases = {label_of(a): label_of(k.label) for k in known for a in k.aliases}
             if aliases != dict(script.expect_aliases):
                 result.problems.append(f"aliases: expected {dict(script.expect_aliases)}, got {aliases}")
-    if script.expect_state is not None and manager.state != script.expect_state:
-        result.problems.append(f"state: expected {script.expect_state}, got {manager.state}")
+    if script.expect_state is not None and robot.state != script.expect_state:
+        result.problems.append(f"state: expected {script.expect_state}, got {robot.state}")
 
 
 def format_result(result: ScriptResult) -> str:

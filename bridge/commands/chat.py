@@ -36,14 +36,12 @@ if TYPE_CHECKING:
     import zenoh
 
     from bridge.node import Node
-    from bridge.nodes.io import Heard
+    from bridge.nodes.io import ConversationNode, Heard
     from bridge.service import ServiceConfig
 
 log = logging.getLogger(__name__)
 TYPED_ANSWER_TIMEOUT_S = 120.0  # typing an answer takes longer than saying it
 SCENE_TIMEOUT_S = 60.0  # the camera renders a synthetic showing when first shown
-LEAVE_WITHIN_S = 1.0  # Ctrl-C / Ctrl-D / :quit: the process is gone after this
-RECORDING_CLOSE_S = 30.0
 HELP = """chat commands (not sent to the robot):
   :show SPEC   put something else in front of the camera, e.g. :show synthetic:banana
   :scenes      list what :show accepts
@@ -106,6 +104,7 @@ def _run(args: argparse.Namespace) -> NoReturn:
         if not args.speech:
             source = TypedChat(screen, ChatCommands(screen, _camera_switch(session, args.robot)))
         user = ConversationNode(session, args.robot, source=source, voice=voice, on_progress=screen.progress)
+        closers.insert(0, lambda: _close_user(user))
         print(
             f"ready after {time.perf_counter() - started:.1f} s ({len(nodes)} nodes here). "
             "Type to talk; :help lists the chat commands, Ctrl-D quits.",
@@ -123,9 +122,7 @@ def _run(args: argparse.Namespace) -> NoReturn:
         code = 1
     finally:
         _leave(screen, saved, farewell=code == 0)
-    # A recording is closed whole however long it takes: a cut MCAP file cannot be replayed.
-    seconds = LEAVE_WITHIN_S if args.record is None and args.save is None else RECORDING_CLOSE_S
-    _close_within(closers, seconds, code)
+    _close(closers, code)
 
 
 def _start_view(session: zenoh.Session, args: argparse.Namespace) -> Callable[[], None]:
@@ -148,8 +145,12 @@ def _names(nodes: str) -> list[str]:
 def _dialogue_config(args: argparse.Namespace) -> Any:
     from dialogue.config import DialogueConfig
 
-    default = DialogueConfig().answer_timeout_s if args.speech else TYPED_ANSWER_TIMEOUT_S
-    return DialogueConfig(answer_timeout_s=args.answer_timeout or default)
+    # Typed input waits the typed time-out (the manager picks it by the utterance's source); spoken
+    # input keeps the paper's, unless --answer-timeout is given with --speech.
+    if args.speech:
+        default = DialogueConfig()
+        return DialogueConfig(answer_timeout_s=args.answer_timeout or default.answer_timeout_s)
+    return DialogueConfig(typed_answer_timeout_s=args.answer_timeout or TYPED_ANSWER_TIMEOUT_S)
 
 
 def _spoken(screen: ChatScreen) -> tuple[Any, Any]:
@@ -346,23 +347,27 @@ def _leave(screen: ChatScreen, saved: list[Any] | None, farewell: bool) -> None:
         screen.note("robot> Goodbye!")
 
 
-def _close_within(closers: list[Callable[[], None]], seconds: float, code: int) -> NoReturn:
-    """Close nodes and session on a helper thread, then leave the process, after ``seconds`` at the
-    latest. The exit is immediate: the interpreter's own shutdown took 5-8 s more (threads of the
-    models' libraries), and every change to the memory is already committed to its file."""
-    done = threading.Event()
+def _close_user(user: ConversationNode) -> None:
+    """The conversation node, unless its reader is still in a blocking read (Ctrl-C while the
+    prompt waits): that thread cannot be woken, so the node's keys go with the session instead and
+    the reader, a daemon, ends with the process."""
+    if user.finished.is_set():
+        user.close()
 
-    def close_all() -> None:
-        for close in closers:
-            try:
-                close()
-            except Exception as error:  # leaving: a node that fails to close must not keep us here
-                log.debug("closing: %s", error)
-        done.set()
 
-    threading.Thread(target=close_all, name="chat:close", daemon=True).start()
-    if not done.wait(seconds):
-        log.info("closing took over %.1f s; leaving anyway", seconds)
+def _close(closers: list[Callable[[], None]], code: int) -> NoReturn:
+    """Leave cleanly: the view, the recorder (its file closed whole), the nodes (each joining its
+    threads) and the session are closed in that order, here, and the streams flushed; then the
+    process ends. Only the interpreter's own teardown is skipped: freeing the models' libraries
+    (torch, spaCy, Open3D) took 6-8 s more on 2 busy cores, with nothing left to save."""
+    began = time.perf_counter()
+    for close in closers:
+        try:
+            close()
+        except Exception as error:  # leaving: a node that fails to close must not keep us here
+            log.debug("closing: %s", error)
+    log.info("closed in %.2f s", time.perf_counter() - began)
+    logging.shutdown()
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)

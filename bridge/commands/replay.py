@@ -54,6 +54,7 @@ def _record(args: argparse.Namespace) -> int:
 
 def _replay(args: argparse.Namespace) -> int:
     from bridge.node import wait_alive
+    from bridge.nodes.dialogue import DialogueNode
     from bridge.ports import Client
     from bridge.replay import check_recording, replay
     from bridge.service import factories
@@ -79,7 +80,8 @@ def _replay(args: argparse.Namespace) -> int:
             try:
                 for component in ("vision", "memory", "nlu", "dialogue"):
                     wait_alive(client, robot, component, timeout=120)
-                result = replay(args.recording, client, robot, speed)
+                dialogue = next(n for n in nodes if isinstance(n, DialogueNode))
+                result = replay(args.recording, client, robot, speed, dialogue)
                 labels = Client(client, robot, "memory").ask("memory/labels", {}, timeout=30)["labels"]
                 result.knowledge = [item["label"] for item in labels]
             except RecordingError as exc:

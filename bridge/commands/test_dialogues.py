@@ -33,7 +33,7 @@ def script_files(paths: list[Path]) -> list[Path]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from bridge.world import RobotService, world_factory
+    from bridge.world import RobotService, robot_factory
     from dialogue.checker import format_report, run_scripts
     from dialogue.script import ScriptError, load_scripts
     from dialogue.similarity import EmbeddingSimilarity
@@ -49,7 +49,7 @@ def _run(args: argparse.Namespace) -> int:
         return 2
     service = RobotService(service_config(args))
     try:
-        results = run_scripts(scripts, world_factory(service, EmbeddingSimilarity()))
+        results = run_scripts(scripts, robot_factory(service, EmbeddingSimilarity()))
     finally:
         service.close()
     if args.json:

@@ -33,7 +33,7 @@ class ThreadedWorld(SimulatedWorld):
 
 def test_the_paper_dialogues_pass_with_asynchronous_perception() -> None:
     for script in load_scripts(PAPER):
-        result = run_script(script, ThreadedWorld, quiet_s=0.1)
+        result = run_script(script, ThreadedWorld)
         assert result.passed, format_result(result)
         assert result.duration_s > 0.05  # it really waited for the other thread
 
