@@ -25,7 +25,7 @@ from bridge.node import RemoteError, request, wait_alive
 from bridge.nodes.camera import CameraNode, Showing
 from bridge.paths import CORPORA
 from bridge.service import ServiceConfig
-from bridge.world import ROBOT, RobotService, open_loopback_pair, world_factory
+from bridge.world import ROBOT, RobotService, open_loopback_pair, robot_factory
 from dialogue.checker import format_result, run_script
 from dialogue.script import Script, load_scripts
 from dialogue.similarity import EmbeddingSimilarity
@@ -86,7 +86,7 @@ def test_dialogue(script: Script, service: RobotService, similarity: EmbeddingSi
     missing = missing_captures(script)
     if missing:
         pytest.skip(f"real captures not found: {', '.join(missing)} (a user's clone has no ../shared)")
-    result = run_script(script, world_factory(service, similarity))
+    result = run_script(script, robot_factory(service, similarity))
     assert result.passed, format_result(result)
 
 
