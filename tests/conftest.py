@@ -1,10 +1,12 @@
-"""Shared fixtures: the repository root, the shared data folder, free loopback ports, and one real
-Rasa model per test session."""
+"""Shared fixtures: the repository root, the shared data folder, free loopback ports, one real Rasa
+model per test session, and one trained builtin NLU per session for the in-process NLU nodes."""
 
 from __future__ import annotations
 
 import shutil
 import socket
+import sys
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +36,46 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+_BUILTIN_CACHE: dict[tuple[object, ...], object] = {}
+
+
+def shared_builtin(examples, config=None, threshold=None, spacy_name=None):  # type: ignore[no-untyped-def]
+    """``BuiltinBackend(...)`` trained once per session for each distinct set of inputs. Training is
+    deterministic (seeded SVM and folds) and a backend is never changed after it (close() releases
+    nothing), so every NLU node of the session may share one: each in-process node would otherwise
+    spend ~5 s CPU on spaCy over the corpus and the 5-fold threshold calibration."""
+    from nlu.builtin import BuiltinBackend
+    from nlu.spacy_model import DEFAULT_MODEL
+
+    spacy_name = spacy_name or DEFAULT_MODEL
+    key = (tuple(examples), config, threshold, spacy_name)
+    if key not in _BUILTIN_CACHE:
+        _BUILTIN_CACHE[key] = BuiltinBackend(examples, config, threshold=threshold, spacy_name=spacy_name)
+    return _BUILTIN_CACHE[key]
+
+
+@pytest.fixture(scope="session")
+def builtin_nlu() -> object:
+    """The session's builtin backend on the shipped training data (the one NLU nodes get)."""
+    from nlu import corpus
+
+    return shared_builtin(corpus.load(corpus.TRAIN_FILE))
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _one_builtin_nlu_per_session() -> Iterator[None]:
+    """``nlu.create_backend`` (every in-process NLU node) shares the session's trained builtin
+    backends. Only where a collected test module already imported the factory: a run that never
+    builds an NLU pays no spaCy import for it. Training itself is tested on BuiltinBackend directly."""
+    factory = sys.modules.get("nlu.factory")
+    if factory is None:
+        yield
+        return
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(factory, "BuiltinBackend", shared_builtin)
+        yield
 
 
 @dataclass(frozen=True)

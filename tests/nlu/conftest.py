@@ -1,16 +1,14 @@
-"""NLU fixtures: one trained builtin backend per test session (training takes seconds)."""
+"""NLU fixtures: one trained builtin backend per test session (training takes seconds), the same one
+the session's in-process NLU nodes use (``builtin_nlu`` in tests/conftest.py)."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import pytest
 
-from nlu import corpus
 from nlu.builtin import BuiltinBackend
 
 
 @pytest.fixture(scope="session")
-def builtin() -> Iterator[BuiltinBackend]:
-    with BuiltinBackend(corpus.load(corpus.TRAIN_FILE)) as backend:
-        yield backend
+def builtin(builtin_nlu: object) -> BuiltinBackend:
+    assert isinstance(builtin_nlu, BuiltinBackend)
+    return builtin_nlu
