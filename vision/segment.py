@@ -104,7 +104,10 @@ class SegmentConfig:
     depth_jump: float = 0.02  # a step of more than this + depth_jump_z * z^2 (metres) between neighbours
     depth_jump_z: float = 0.01
     concavity: float = 0.1  # cut when (n_a - n_b) . (p_a - p_b) / |p_a - p_b| < -concavity
-    cut_dilate: int = 1  # cut lines are widened by this many strided pixels (closes their gaps)
+    # Crease lines widened by this many strided pixels close their gaps where a crease meets the outline
+    # (mOSD: per part 0.905 -> 0.912), but cut a hand-held object into pieces that pass for objects
+    # (docs/VISION.md): off by default.
+    cut_dilate: int = 0
     min_part_pixels: int = 60  # strided pixels a split part needs to stand alone (else it joins a neighbour)
     part_ground: float = 0.02  # a part whose lowest voxel is this close to the table stands on it
     part_small_voxels: int = 60  # a part off the table smaller than this and ...
@@ -676,7 +679,6 @@ def _absorber(
             and not grounded
             and not behind
             and height[own].min() < height[other].max() - config.part_ground
-            and height[own].min() > height[other].min()
         ):
             return q  # reaches down inside q: the inner wall of a container; a box on a box sits on q
         small = own.sum() < config.part_small_voxels and own.sum() < config.part_small_share * other.sum()
@@ -722,6 +724,7 @@ def _cut_pixels(pts: FloatArray, inside: BoolArray, config: SegmentConfig) -> Bo
     """Pixels with at least one cut edge to a 4-neighbour (depth jump or concave crease)."""
     normals = surface_normals(pts, config.split_smooth, 1)
     cut = np.zeros(inside.shape, bool)
+    crease = np.zeros(inside.shape, bool)
     for axis in (0, 1):
         a = [slice(None), slice(None)]
         b = [slice(None), slice(None)]
@@ -730,17 +733,18 @@ def _cut_pixels(pts: FloatArray, inside: BoolArray, config: SegmentConfig) -> Bo
         diff = pa - pb
         dist = np.linalg.norm(diff, axis=-1)
         z = np.fmin(pa[..., 2], pb[..., 2])
+        both = inside[tuple(a)] & inside[tuple(b)]
         with np.errstate(invalid="ignore", divide="ignore"):
-            jump = dist > config.depth_jump + config.depth_jump_z * z * z
-            concave = np.sum((na - nb) * diff, axis=-1) / dist < -config.concavity
-        edge = (jump | concave) & inside[tuple(a)] & inside[tuple(b)]
-        cut[tuple(a)] |= edge
-        cut[tuple(b)] |= edge
+            jump = (dist > config.depth_jump + config.depth_jump_z * z * z) & both
+            concave = (np.sum((na - nb) * diff, axis=-1) / dist < -config.concavity) & both
+        for target, edge in ((cut, jump), (crease, concave)):
+            target[tuple(a)] |= edge
+            target[tuple(b)] |= edge
     if config.cut_dilate:
-        # A crease fades where it meets the object's outline: a gap of a pixel or two in the cut line
-        # lets two objects flow into one component (a box on a box, learn19/25 of mOSD).
-        cut = ndimage.binary_dilation(cut, iterations=config.cut_dilate) & inside
-    return cut
+        # A crease fades where it meets the object's outline: a gap of a pixel or two in its line lets
+        # two objects flow into one component (a box lying on a box, learn19/25 of mOSD).
+        crease = ndimage.binary_dilation(crease, iterations=config.cut_dilate) & inside
+    return cut | crease
 
 
 def _parts(
