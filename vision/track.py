@@ -61,6 +61,7 @@ class TrackerConfig:
     min_overlap: float = 0.4
     icp_distance: float = 0.015  # correspondence distance of the ICP refinement of a held object
     icp_iterations: int = 15
+    jump_distance: float = 0.03  # metres between the filtered shape and a matched cluster: a jump
     hand_margin: float = 0.05  # a cluster this near a reaching-in cluster does not start a track
     confirm_frames: int = 3  # a track this young that a hand reaches is dropped (it was the hand)
     # Where a hand was in the last frames still counts as hand: the last piece of an arm leaving the
@@ -302,13 +303,17 @@ class ParticleTracker:
         evidence = cKDTree(cand.points) if cand is not None else tree
         whole = evidence is not None and self._covered(aligned, evidence) >= cfg.min_cover
         jumped_to = False
-        if cand is not None and evidence is not None and not (clean and whole):
+        if cand is not None and evidence is not None and not ((clean and whole) or near_hand):
             # The object jumped further than the ICP reaches (a looped showing starts again where the
             # object stood first; a frame drop under load): the shape placed on the cluster instead.
             # Taken only where it shows the object alone and whole there, so it re-anchors; otherwise
             # the filter, which drifted off by then, stayed matched and never clean (issue 17, F12).
-            jumped = self._refine(before - before.mean(axis=0) + cand.points.mean(axis=0), cand.points)
-            seen_whole = self._covered(jumped, evidence) >= cfg.min_cover
+            # Not next to a hand (an arm passing over a still object leaves a part of it, and the part's
+            # centroid is no jump), and only beyond the ICP's reach.
+            offset = cand.points.mean(axis=0) - before.mean(axis=0)
+            jumped = self._refine(before + offset, cand.points)
+            far = float(np.linalg.norm(offset)) > cfg.jump_distance
+            seen_whole = far and self._covered(jumped, evidence) >= cfg.min_cover
             if seen_whole and self._is_clean(track, cand, jumped, near_hand):
                 aligned, clean, whole, jumped_to = jumped, True, True, True
         colors: FloatArray | None = None
