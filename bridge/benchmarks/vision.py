@@ -1,6 +1,8 @@
 """``apprentice bench vision``: per-stage speed of segment + track + mask + crops on 640x480 frames.
 
-Frames: a synthetic showing (hand included) or, with ``--pcd``, the real PCL captures repeated. The
+Frames: a synthetic showing (hand included) or, with ``--pcd``, the real PCL captures repeated; the
+real-capture rows (mOSD multi-object scenes, the PCL captures) compare with the pipeline without the
+split and, with ``--segment-baseline FILE``, with an older segmenter, alternating frame by frame. The
 process is pinned to ``--cores`` CPUs (default 1: the issue's one-core target of 33 ms per frame), and
 CPU time is reported next to wall clock: on a shared machine the CPU time is what a dedicated core
 would take, and the target is judged on it. The
@@ -128,12 +130,12 @@ def _real_rows(data: Path, baseline: Path | None = None) -> list[dict[str, Any]]
         before = _cpu_each(VisionPipeline(PipelineConfig(segment=SegmentConfig(split=False))), frames)
         extra: dict[str, Any] = {}
         if baseline is not None:
-            now, old = _cpu_against(baseline, frames)
+            alternating, old = _cpu_against(baseline, frames)
             extra = {
                 "baseline": str(baseline),
                 "baseline_cpu_ms_median": round(float(np.median(old)), 2),
-                "alternating_cpu_ms_median": round(float(np.median(now)), 2),
-                "ratio_to_baseline": round(float(np.median(now) / max(np.median(old), 1e-6)), 2),
+                "alternating_cpu_ms_median": round(float(np.median(alternating)), 2),
+                "ratio_to_baseline": round(float(np.median(alternating) / max(np.median(old), 1e-6)), 2),
             }
         rows.append(
             extra
