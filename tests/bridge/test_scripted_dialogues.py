@@ -36,13 +36,8 @@ from vision.sources.base import Source
 
 REPO = CORPORA.parent
 SCRIPTS = [s for path in script_files([CORPORA / "dialogues"]) for s in load_scripts(path)]
-# Known failures, each a shortfall an open issue names: with the ImageNet colour stream a class shown
-# once still accepts some never-taught objects (issue 12, "an unknown answer that holds").
-OPEN_SET_SHORTFALL = "issue 12: a never-taught object is taken for the one class shown once"
-KNOWN_FAILURES = {
-    "an unknown object is learned from the answer": OPEN_SET_SHORTFALL,  # the apple called banana
-    "a dissimilar label is not asked about": OPEN_SET_SHORTFALL,  # the detergent taken for shampoo
-}
+# Known failures, each a shortfall an open issue names (script name -> reason): run as xfail.
+KNOWN_FAILURES: dict[str, str] = {}
 
 
 def _marked(script: Script) -> object:
