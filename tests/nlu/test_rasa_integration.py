@@ -5,29 +5,30 @@ Skipped, with the reason printed, only where Rasa's venv (Python 3.10) is absent
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
-from nlu import NLUConfig, RasaConfig, corpus
+from nlu import NLUConfig, corpus
 from nlu.evaluation import score_backend
 from nlu.rasa_backend import RasaBackend
+
+if TYPE_CHECKING:
+    from tests.conftest import TrainedRasa
 
 pytestmark = [pytest.mark.rasa, pytest.mark.slow]
 
 
 @pytest.fixture(scope="module")
-def rasa(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RasaBackend]:
-    exe = RasaConfig().resolve_executable()
-    if not exe.is_file():
-        reason = f"Rasa venv absent: no {exe} (make setup creates it when Python 3.10 is installed)"
-        print(reason)
-        pytest.skip(reason)
-    config = NLUConfig(
-        backend="rasa", state_dir=tmp_path_factory.mktemp("state"), rasa=RasaConfig(threshold_folds=2)
-    )
-    with RasaBackend(config) as backend:
+def rasa(tmp_path_factory: pytest.TempPathFactory, trained_rasa: TrainedRasa) -> Iterator[RasaBackend]:
+    """The session's trained model (tests/conftest.py: one `rasa train nlu` per run, skipped with the
+    reason printed where Rasa's venv is absent), served from a state directory of this module."""
+    state = tmp_path_factory.mktemp("state")
+    shutil.copytree(trained_rasa.models, state / "nlu" / "rasa" / "models")
+    with RasaBackend(NLUConfig(backend="rasa", state_dir=state)) as backend:  # 3 folds, as trained
         yield backend
 
 
