@@ -10,7 +10,10 @@ Two faults turned that into two tracked objects in front of one mug, for good:
   ever explaining it, so it never re-anchored and drifted; at a later jump a new track started on the
   mug and the old one, matched to nothing, followed the mug's points with the ICP and stayed
   "visible" for ever. Which loop it happens in depends on the tracker's random draws and on the frames
-  a slow consumer drops: in ``serve`` after 6-15 minutes. The second test drives the tracker alone
+  a slow consumer drops: in ``serve`` after 6-15 minutes. (And once the jump re-anchored the track,
+  the jump must not become its velocity: with the segmentation of 932fbcd, which splits the still mug
+  in frames 3-5, the prediction thrown 4.5 cm past the mug started a track on the other half.)
+  The second test drives the tracker alone
   (the segmentation of the 30 frames computed once: it is deterministic) with a seeded 30 % of the
   frames dropped, which reproduced it in the 6th loop; the third puts a second track on a tracked
   object directly (however it got there, one of them must go).
