@@ -34,12 +34,13 @@ from bridge.protocol import ProtocolError
 from vision.frame import FrameEncoding, RGBDFrame, downscale, encode_frame
 from vision.sources import SourceError, open_source
 from vision.sources.base import Source
+from vision.sources.spec import EMPTY_SCENE
 
 log = logging.getLogger(__name__)
 LOOP_LIMIT = 300  # frames a looped source may have (a synthetic showing has 30)
 CACHED_SCENES = 16  # showings kept in memory (a 30-frame 640x480 showing is ~65 MB)
-FINITE_KINDS = ("synthetic:", "pcd:", "images:")  # short sources, looped; the others play once
-EMPTY_SCENE = "synthetic:empty"
+FINITE_KINDS = tuple(f"{s}:" for s in ("synthetic", "pcd", "images"))  # short, looped; others play once
+__all__ = ["EMPTY_SCENE", "FINITE_KINDS", "CameraNode", "Showing"]
 
 
 class CameraNode(Node):
