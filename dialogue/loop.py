@@ -117,13 +117,16 @@ class EventLoop:
     def _run(self) -> None:
         while True:
             with self._changed:
-                self._changed.wait_for(lambda: self._jobs or self._closed, TICK_S)
+                if not self._jobs:
+                    self._changed.wait(TICK_S)
                 if self._closed:
                     return
-                job: Callable[[], object] | None = self._jobs.popleft() if self._jobs else None
-                if job is None and self._timer_due():
-                    job = self.manager.tick
-                if job is None:
+                # A due timer goes first: events may never pause (vision reports every frame).
+                if self._timer_due():
+                    job: Callable[[], object] = self.manager.tick
+                elif self._jobs:
+                    job = self._jobs.popleft()
+                else:
                     continue
                 self._running = True
             try:
