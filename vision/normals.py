@@ -17,25 +17,38 @@ FloatArray = npt.NDArray[np.float32]
 
 
 def surface_normals(points: FloatArray, smooth: int = 5, step: int = 2) -> FloatArray:
-    """Unit normals (H, W, 3) of an organised cloud (H, W, 3); NaN where they cannot be computed."""
-    valid = np.asarray(np.isfinite(points).all(axis=-1), dtype=bool)
-    filled = np.where(valid[..., None], points, 0.0).astype(np.float32)
+    """Unit normals (H, W, 3) of an organised cloud (H, W, 3); NaN where they cannot be computed.
+
+    Worked on contiguous (3, H, W) planes and, past the smoothing, only on the interior that has both
+    central differences: the same floats as the plain (H, W, 3) formulation, a few times faster.
+    """
+    h, w = points.shape[:2]
+    normals = np.full((h, w, 3), np.nan, np.float32)
+    planes = np.ascontiguousarray(np.moveaxis(points, -1, 0), dtype=np.float32)
+    valid = np.isfinite(planes).all(axis=0)
     weight = uniform_filter(valid.astype(np.float32), smooth, mode="nearest")
+    invalid = ~valid
+    planes[:, invalid] = 0.0
+    planes = uniform_filter(planes, (1, smooth, smooth), mode="nearest")  # the size-1 axis is skipped
     with np.errstate(invalid="ignore", divide="ignore"):
-        smoothed = np.stack([uniform_filter(filled[..., i], smooth, mode="nearest") for i in range(3)], -1)
-        smoothed /= weight[..., None]
-    smoothed[~valid] = np.nan
-    du = np.full_like(smoothed, np.nan)
-    dv = np.full_like(smoothed, np.nan)
-    du[:, step:-step] = smoothed[:, 2 * step :] - smoothed[:, : -2 * step]
-    dv[step:-step] = smoothed[2 * step :] - smoothed[: -2 * step]
-    normals = np.cross(du, dv)
+        planes /= weight
+    planes[:, invalid] = np.nan
+    if h <= 2 * step or w <= 2 * step:
+        return normals
+    inner = planes[:, step:-step, step:-step]
+    du = planes[:, step:-step, 2 * step :] - planes[:, step:-step, : -2 * step]
+    dv = planes[:, 2 * step :, step:-step] - planes[:, : -2 * step, step:-step]
+    n = np.empty_like(du)
+    n[0] = du[1] * dv[2] - du[2] * dv[1]
+    n[1] = du[2] * dv[0] - du[0] * dv[2]
+    n[2] = du[0] * dv[1] - du[1] * dv[0]
     with np.errstate(invalid="ignore", divide="ignore"):
-        normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+        n /= np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
         # Orient towards the camera: a visible surface faces the ray's origin.
-        flip = np.sum(normals * smoothed, axis=-1) > 0
-    normals[flip] *= -1
-    return normals.astype(np.float32)
+        flip = n[0] * inner[0] + n[1] * inner[1] + n[2] * inner[2] > 0
+    np.negative(n, out=n, where=flip)
+    normals[step:-step, step:-step] = np.moveaxis(n, 0, -1)
+    return normals
 
 
 def normals_image(points: FloatArray, smooth: int = 5, step: int = 2) -> npt.NDArray[np.uint8]:

@@ -140,10 +140,20 @@ def blend_to_mean(image: npt.NDArray[np.uint8], alpha: FloatArray) -> npt.NDArra
 
     Fixed-point (weights in 1/256): the same image to one grey level, several times faster than floats.
     """
+    return _blend_all(alpha, image)[0]
+
+
+def _blend_all(alpha: FloatArray, *images: npt.NDArray[np.uint8]) -> list[npt.NDArray[np.uint8]]:
+    """:func:`blend_to_mean` of several images with one set of weights, the background term shared."""
     weight = np.rint(alpha * 256.0).astype(np.uint16)[..., None]
-    mean = np.asarray(IMAGENET_MEAN, np.uint16)
-    blended = (weight * image + (256 - weight) * mean + 128) >> 8
-    return blended.astype(np.uint8)
+    background = (256 - weight) * np.asarray(IMAGENET_MEAN, np.uint16) + np.uint16(128)
+    out = []
+    for image in images:
+        blended = weight * image
+        blended += background
+        blended >>= 8
+        out.append(blended.astype(np.uint8))
+    return out
 
 
 def _resize(image: npt.NDArray[np.uint8], size: int) -> npt.NDArray[np.uint8]:
@@ -174,9 +184,10 @@ def make_view(
     normals = _resize(normals_image(cloud, config.normals_smooth), config.size)
     small = _resize_mask(crop(mask, box, False), config.size)
     alpha = fade_weights(small, config.fade * config.size)
+    faded_color, faded_normals = _blend_all(alpha, color, normals)
     return View(
-        blend_to_mean(color, alpha),
-        blend_to_mean(normals, alpha),
+        faded_color,
+        faded_normals,
         small,
         track_id,
         frame.stamp,
