@@ -36,6 +36,9 @@ from nlu.labels import canonical_label
 
 ACCEPT = 0.5  # the dialogue's asr_min_confidence: a command below it is worth a second opinion
 _SAME_NAME = 0.75  # letter similarity above which Whisper's name is the grammar's known label
+# Letter similarity of whole sentences above which Whisper heard the grammar's sentence, spelled or
+# split differently ("good bye" / "goodbye"): the grammar's words are kept.
+_SAME_SENTENCE = 0.9
 
 
 class OpenVocabularyRecognizer:
@@ -85,6 +88,9 @@ class OpenVocabularyRecognizer:
 def _reconciled(heard: Transcript, second: WhisperResult, labels: tuple[str, ...]) -> Transcript:
     """The grammar's sentence when Whisper heard the same words and a similar name, else Whisper's."""
     whisper = Transcript(second.text, second.confidence, "whisper", None, heard.duration_s, None)
+    complete = heard.search in ("grammar", "nbest")  # a whole grammar sentence (best path or n-best)
+    if complete and _similarity(heard.text, second.text) >= _SAME_SENTENCE:
+        return replace(heard, confidence=max(heard.confidence, second.confidence))  # "good bye"
     span = _label_span(heard.text, labels) if heard.search == "grammar" else None
     if span is None:
         return whisper

@@ -337,6 +337,8 @@ def _grammar_said(text: str, confidence: float = 0.9) -> Transcript:
         ("this is a tea kettle", "this is a spirit level", "this is a spirit level"),  # a new name
         ("this is a mug", "it is a mug", "it is a mug"),  # other words: Whisper's
         ("forget the teapot", "forget the tea pot", "forget the teapot"),
+        ("goodbye", "good bye", "goodbye"),  # the same sentence split differently: the grammar's words
+        ("this is a mug", "this is a mop", "this is a mop"),  # a new name, not a respelling
     ],
 )
 def test_the_grammar_keeps_a_known_label_only_when_whisper_heard_it_too(
