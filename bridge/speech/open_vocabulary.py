@@ -11,7 +11,8 @@ heard right*, so it is the router:
   n-best rescue, no grammar sentence at all, any low confidence — is transcribed again by Whisper,
   biased towards the known labels (``hotwords``). When Whisper and the grammar heard the same
   sentence with a similar name ("this is a tea kettle" / "this is a tea cattle"), the grammar's known
-  spelling wins; otherwise Whisper's words do.
+  spelling wins, and so do the grammar's words when Whisper heard its whole sentence spelled or split
+  differently ("good bye" / "goodbye"); otherwise Whisper's words do.
 
 Measured (docs/SPEECH.md): sending every sentence that names an object to Whisper, as first built, cost
 in-grammar word accuracy (0.833 -> 0.72: Whisper tiny hears espeak's "box of cookies" as "mark some
