@@ -24,7 +24,7 @@ def surface_normals(points: FloatArray, smooth: int = 5, step: int = 2) -> Float
     """
     h, w = points.shape[:2]
     normals = np.full((h, w, 3), np.nan, np.float32)
-    planes = np.ascontiguousarray(np.moveaxis(points, -1, 0), dtype=np.float32)
+    planes = np.array(np.moveaxis(points, -1, 0), dtype=np.float32, order="C")  # a copy: zeroed below
     valid = np.isfinite(planes).all(axis=0)
     weight = uniform_filter(valid.astype(np.float32), smooth, mode="nearest")
     invalid = ~valid

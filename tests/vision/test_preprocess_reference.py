@@ -146,3 +146,13 @@ def test_view_matches_the_reference_on_real_captures(name: str) -> None:
     assert masks
     for mask in masks:
         _assert_same_view(frame, mask, PreprocessConfig())
+
+
+def test_normals_leave_the_input_alone() -> None:
+    planes = np.full((3, 20, 30), 0.5, np.float32)
+    planes[2] = 1.0
+    planes[:, 5:8, 5:8] = np.nan
+    points = np.moveaxis(planes, 0, -1)  # an (H, W, 3) view of channel-first storage
+    before = points.copy()
+    np.testing.assert_array_equal(surface_normals(points), reference_normals(points))
+    np.testing.assert_array_equal(points, before)
