@@ -225,14 +225,4 @@ class ZenohStateListener:
         self.publisher = publisher
 
     def on_state(self, change: StateChange) -> None:
-        message = protocol.DialogueState(
-            state=change.state,
-            previous=change.previous,
-            trigger=change.trigger,
-            label=change.label,
-            collected=change.collected,
-            total=change.total,
-            stamp=change.stamp,
-            details=tuple((str(k), str(v)) for k, v in change.details.items()),
-        )
-        self.publisher.put(message.encode())
+        self.publisher.put(protocol.DialogueState.from_change(change).encode())

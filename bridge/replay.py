@@ -38,15 +38,16 @@ from mcap.stream_reader import CRCValidationError, StreamReader
 
 from bridge import protocol
 from bridge.nodes.dialogue import DialogueNode
+from bridge.recording import open_reader
 from vision.frame import FrameDecodeError, decode_header
-from vision.recording import FRAME_KEY, Record, RecordingError, SessionReader
+from vision.recording import Record, RecordingError
 
 log = logging.getLogger(__name__)
 ANSWER_TIMEOUT_S = 60.0
 FRAME_TIMEOUT_S = 5.0
 DIVERGED_TIMEOUT_S = 2.0  # once the replay has left the recorded path, do not wait a minute per step
 OUTPUT_KEYS = (protocol.SPEECH_OUT, protocol.DIALOGUE_STATE, protocol.VISION_PROGRESS)
-INPUT_KEYS = (FRAME_KEY, protocol.SPEECH_IN)
+INPUT_KEYS = (protocol.CAMERA_RGBD, protocol.SPEECH_IN)
 Counts = tuple[int, ...]  # outputs so far, one count per OUTPUT_KEYS
 
 
@@ -223,7 +224,7 @@ class _Replayer:
         cues = iter(lockstep_cues(path))
         self.clock = _Clock(speed)
         deferred: list[tuple[int, Record, Counts]] = []  # frames waiting for a later position
-        for position, record in enumerate(SessionReader(path).records()):
+        for position, record in enumerate(open_reader(path).records()):
             while deferred and deferred[0][0] < position:
                 self._cued(*deferred.pop(0)[1:])
             if record.key == protocol.SPEECH_OUT:
@@ -242,7 +243,7 @@ class _Replayer:
 
     def _cued(self, record: Record, barrier: Counts) -> None:
         self.clock.sleep_until(record.stamp)
-        timeout = 0.0 if self.diverged and record.key == FRAME_KEY else self.timeout
+        timeout = 0.0 if self.diverged and record.key == protocol.CAMERA_RGBD else self.timeout
         with self.clock.stopped():
             self._in_step(self.listener.wait_counts(barrier, timeout), record)
         self._send(record)
@@ -257,7 +258,7 @@ class _Replayer:
             self.diverged, self.timeout = True, DIVERGED_TIMEOUT_S
 
     def _send(self, record: Record) -> None:
-        if record.key == FRAME_KEY:
+        if record.key == protocol.CAMERA_RGBD:
             self.frames += 1
             self.frames_out.put(record.payload)
             with self.clock.stopped():  # every frame is processed, as it was live
@@ -295,11 +296,11 @@ def lockstep_cues(path: Path) -> list[Cue]:
     frame_at: dict[float, int] = {}  # frame stamp -> its index in cues
     processed: set[float] = set()
     start: tuple[int, Counts] | None = None  # position and outputs at the current collection's start
-    for position, record in enumerate(SessionReader(path).records()):
+    for position, record in enumerate(open_reader(path).records()):
         if record.key in OUTPUT_KEYS:
             counts[OUTPUT_KEYS.index(record.key)] += 1
         if record.key in INPUT_KEYS:
-            if record.key == FRAME_KEY:
+            if record.key == protocol.CAMERA_RGBD:
                 frame_at[_stamp(record)] = len(cues)
             cues.append(Cue(position, tuple(counts)))
         elif record.key == protocol.VISION_OBJECTS:

@@ -107,12 +107,12 @@ class SessionWriter:
     def __init__(
         self,
         path: str | Path,
+        *,
+        channels: Channels,
         depth_encoding: DepthEncoding = "16UC1",
         compression: str = "zstd",
         chunk_size: int = 4 * 1024 * 1024,
-        channels: Channels | None = None,
     ) -> None:
-        channels = _transitional_default(channels)
         if compression not in _COMPRESSION:
             raise RecordingError(
                 f"{path}: unknown compression {compression!r} (use {', '.join(_COMPRESSION)})"
@@ -267,20 +267,6 @@ class SessionReader:
         if self.strict:
             raise RecordingError(f"{self.path}: {what}") from None
         log.warning("%s: %s", self.path, what)
-
-
-# Transitional (issue 14): the channel names are the bus's, owned by bridge.protocol and named by
-# bridge.recording.CHANNELS. Until bridge/replay.py stops importing FRAME_KEY from here and
-# tests/bridge/test_replay.py opens its writer with channels (asked of helper E, notes/requests.md),
-# a writer opened without channels gets that layout. Remove with them.
-FRAME_KEY = "camera/rgbd"
-_TRANSITIONAL = Channels(
-    FRAME_KEY, ("speech/in", "speech/out", "dialogue/state", "vision/objects", "vision/progress", "errors")
-)
-
-
-def _transitional_default(channels: Channels | None) -> Channels:
-    return _TRANSITIONAL if channels is None else channels
 
 
 def summarize(path: str | Path) -> dict[str, Any]:

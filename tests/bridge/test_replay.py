@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from vision.recording import SessionWriter
+from bridge.recording import open_writer
 from vision.synthetic import render_showing
 
 pytestmark = pytest.mark.slow  # every test here starts processes
@@ -20,7 +20,7 @@ GREETING = "Hello! Show me an object and ask me what it is, or tell me its name.
 def write_session(path: Path) -> None:
     """A short session: the robot greeted, asked what it knows, with a mug on the table meanwhile."""
     frames = render_showing("mug", 1, 1, n_frames=4)
-    with SessionWriter(path) as writer:
+    with open_writer(path) as writer:
         t = 100.0
         for frame in frames:
             frame.stamp = t
@@ -100,7 +100,7 @@ def test_lockstep_cues_follow_what_vision_did_live(tmp_path: Path) -> None:
 
     first, late, dropped = render_showing("mug", 1, 1, n_frames=3)
     path = tmp_path / "cues.mcap"
-    with SessionWriter(path) as writer:
+    with open_writer(path) as writer:
         for stamp, frame in ((1.0, first), (2.0, late), (3.0, dropped)):
             frame.stamp = stamp
         writer.write_frame(first, 1.0)  # position 0
