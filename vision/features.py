@@ -202,7 +202,7 @@ class ResNetConfig:
 
     ``weights``: ``"shipped"``, ``"imagenet"``, ``"random"`` or a path to a weights file.
     ``input_size``: side the 224x224 crops are resized to; ``None`` takes the size the weights were
-    trained at (112 for the shipped backbone, 224 otherwise).
+    trained at (96 for the shipped backbone, 224 otherwise).
     """
 
     architecture: str = "resnet10"

@@ -36,6 +36,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
+from vision.depth_noise import KINECT
 from vision.frame import RGBDFrame
 from vision.normals import surface_normals
 
@@ -83,7 +84,7 @@ class SegmentConfig:
     # Heights above the plane are judged against the depth noise sigma(z) = a + b (z - z0)^2 (the Kinect
     # model of Nguyen et al. 2012, also the synthetic sensor's): RACE's fixed 1 cm prism floor misses
     # objects under 1.5 cm (scissors lying flat) yet lets far, noisy floor through.
-    depth_noise: tuple[float, float, float] = (0.0012, 0.0019, 0.4)  # a, b, z0
+    depth_noise: tuple[float, float, float] = KINECT.as_tuple()  # a, b, z0 (vision.depth_noise)
     prism_min: float = 0.005  # the prism starts at max(prism_min, prism_sigmas * sigma(z))
     prism_sigmas: float = 3.0
     prism_max: float = 0.6

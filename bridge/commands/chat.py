@@ -17,7 +17,7 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -191,6 +191,12 @@ class UntilGoodbye:
             yield heard  # resumed once the robot has answered
             if self.goodbye.is_set():
                 return
+
+    def learn_labels(self, labels: Iterable[str]) -> None:
+        """Passes the memory's labels on to the recogniser (the io node's ``LearnsLabels``)."""
+        learn = getattr(self.source, "learn_labels", None)
+        if learn is not None:
+            learn(labels)
 
 
 def _start(

@@ -108,3 +108,23 @@ def test_learned_labels_become_whisper_hotwords_latest_last() -> None:
     recognizer.labels = ("mug", "banana", "cup")
     SpokenInput(None, recognizer).learn_labels(["Spirit_Level", "mug", "  "])  # type: ignore[arg-type]
     assert recognizer.labels == ("banana", "cup", "spirit level", "mug")
+
+
+def test_spoken_chat_passes_learned_labels_to_its_recogniser() -> None:
+    import threading
+
+    from bridge.commands.chat import UntilGoodbye
+
+    learned: list[list[str]] = []
+
+    class Hearing:
+        def utterances(self):  # type: ignore[no-untyped-def]
+            return iter(())
+
+        def learn_labels(self, labels):  # type: ignore[no-untyped-def]
+            learned.append(list(labels))
+
+    source = UntilGoodbye(Hearing(), threading.Event())
+    assert isinstance(source, LearnsLabels)
+    source.learn_labels(["mug", "spirit level"])
+    assert learned == [["mug", "spirit level"]]
