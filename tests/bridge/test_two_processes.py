@@ -1,4 +1,9 @@
-"""Two real Zenoh sessions in two processes on loopback: speech/in → echo node → speech/out."""
+"""Two real Zenoh sessions in two processes on loopback: speech/in → echo node → speech/out.
+
+The service's stderr goes to a file, not a pipe: a pipe nobody reads fills up with the service's log and
+blocks it mid-write, so under load it could not exit when told to. Teardown waits for the exit with a
+time-out and kills a service that missed it, so no test leaves a process behind (issue 17).
+"""
 
 from __future__ import annotations
 
@@ -10,6 +15,7 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 import pytest
@@ -23,11 +29,30 @@ from vision.recording import SessionReader
 
 pytestmark = pytest.mark.slow  # the nodes run in subprocesses
 ROBOT = "testbot"
+EXIT_TIMEOUT_S = 60.0  # a loaded machine takes seconds to unwind Zenoh and Python; a hung service, forever
+
+
+def _stop(proc: subprocess.Popen[bytes], log: IO[bytes], sig: int = signal.SIGTERM) -> str:
+    """Send ``sig`` and wait for the exit; a service still running after ``EXIT_TIMEOUT_S`` is killed
+    (and reaped) and the test fails. Returns the service's stderr for the assertions' messages."""
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        proc.wait(timeout=EXIT_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(timeout=EXIT_TIMEOUT_S)
+        raise AssertionError(f"killed: no exit {EXIT_TIMEOUT_S:g} s after signal {sig}") from None
+    finally:
+        log.flush()
+        log.seek(0)
+    return log.read().decode(errors="replace")
 
 
 @pytest.fixture
-def echo_process(free_port: int) -> Iterator[str]:
+def echo_process(free_port: int, tmp_path: Path) -> Iterator[str]:
     endpoint = f"tcp/127.0.0.1:{free_port}"
+    log = (tmp_path / "echo.stderr").open("w+b")
     proc = subprocess.Popen(
         [
             sys.executable,
@@ -41,12 +66,16 @@ def echo_process(free_port: int) -> Iterator[str]:
             "--robot",
             ROBOT,
         ],
-        stderr=subprocess.PIPE,
+        stderr=log,
     )
-    yield endpoint
-    proc.terminate()
-    _, err = proc.communicate(timeout=10)
-    assert proc.returncode == 0, err.decode()
+    try:
+        yield endpoint
+    finally:
+        try:
+            err = _stop(proc, log)
+        finally:
+            log.close()
+    assert proc.returncode == 0, err
 
 
 def test_echo_across_processes_survives_malformed_payload(echo_process: str) -> None:
@@ -85,16 +114,19 @@ def test_serve_records_what_a_compressed_low_resolution_camera_publishes(tmp_pat
         *(sys.executable, "-m", "bridge.cli", "serve", "--nodes", "camera", "--scene", "synthetic:mug"),
         *("--rate", "10", "--camera-downscale", "2", "--camera-compressed", "--record", str(recording)),
     ]
-    proc = subprocess.Popen(command, stderr=subprocess.PIPE)
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and _size(recording) < 400_000:  # a few compressed frames
-            time.sleep(0.5)
-            assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
-    finally:
-        proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=30)
-    assert proc.returncode == 0
+    with (tmp_path / "serve.stderr").open("w+b") as log:
+        proc = subprocess.Popen(command, stderr=log)
+        try:
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline and _size(recording) < 400_000:  # a few compressed frames
+                time.sleep(0.5)
+                if proc.poll() is not None:
+                    break
+            ended_early = proc.poll()
+        finally:
+            err = _stop(proc, log, signal.SIGINT)
+    assert ended_early is None, f"the service ended by itself (status {ended_early}): {err}"
+    assert proc.returncode == 0, err
     frames = list(SessionReader(recording).records({"camera/rgbd"}))
     assert len(frames) >= 2
     header = decode_header(frames[0].payload)
