@@ -181,7 +181,7 @@ def run_demo(
     report = DemoReport()
     recorder = SessionRecorder(service.client, ROBOT, record) if record is not None else None
     try:
-        _run_plan(service, similarity, plan, report)
+        _run_plan(service, similarity, plan, report, recorder)
     finally:
         if recorder is not None:
             recorder.close()
@@ -189,7 +189,11 @@ def run_demo(
 
 
 def _run_plan(
-    service: RobotService, similarity: LabelSimilarity | None, plan: Sequence[Step], report: DemoReport
+    service: RobotService,
+    similarity: LabelSimilarity | None,
+    plan: Sequence[Step],
+    report: DemoReport,
+    recorder: SessionRecorder | None = None,
 ) -> None:
     started = time.perf_counter()
 
@@ -206,7 +210,7 @@ def _run_plan(
     teacher = _Teacher(service.client.declare_publisher(protocol.key(ROBOT, protocol.SPEECH_IN)))
     try:
         for step in plan:
-            _play(step, robot, teacher, report, started)
+            _play(step, robot, teacher, report, started, recorder)
         report.knowledge = [
             {"label": k.label, "aliases": list(k.aliases), "views": k.views} for k in robot.known()
         ]
@@ -229,7 +233,14 @@ class _Teacher:
         self.said += 1
 
 
-def _play(step: Step, robot: ScriptedRobot, teacher: _Teacher, report: DemoReport, started: float) -> None:
+def _play(
+    step: Step,
+    robot: ScriptedRobot,
+    teacher: _Teacher,
+    report: DemoReport,
+    started: float,
+    recorder: SessionRecorder | None = None,
+) -> None:
     showing = step.showing
     robot.show(CameraSource("synthetic", showing.category, showing.instance, showing.session))
     report.lines.append(Line("show", showing.scene, time.perf_counter() - started))
@@ -241,6 +252,9 @@ def _play(step: Step, robot: ScriptedRobot, teacher: _Teacher, report: DemoRepor
         if utterance is None:
             return
         report.lines.append(Line("user", utterance, time.perf_counter() - started))
+        # A recording must hold the robot's lines before the answer to them (see SessionRecorder).
+        if recorder is not None and not recorder.wait_noted(protocol.SPEECH_OUT, robot.node.said, 5.0):
+            log.warning("the recorder has not heard all the robot said")
         teacher.say(utterance)
         # Until the robot has heard it and finished collecting views and saying all it will say.
         if not robot.node.wait_idle(SETTLE_TIMEOUT_S, heard=teacher.said):

@@ -9,6 +9,7 @@ recording never holds a message the nodes would refuse.
 from __future__ import annotations
 
 import logging
+import queue
 import threading
 import time
 from pathlib import Path
@@ -36,37 +37,57 @@ def open_reader(path: str | Path, strict: bool = False) -> SessionReader:
 
 
 class SessionRecorder:
-    """Subscribes to the recorded keys of ``robot`` and streams them into ``path`` until closed."""
+    """Subscribes to the recorded keys of ``robot`` and streams them into ``path`` until closed.
+
+    One subscriber on all of the robot's keys keeps the messages in the order Zenoh delivered them
+    (a subscriber per key would get them on separate threads, so "Yes." could land before the line it
+    answered); its callback only notes each message, and one writer thread checks and writes them, so
+    a slow write (a frame's chunk) never holds up Zenoh's threads. A program that answers the robot
+    at machine speed (the demo's teacher) first waits until the recorder has noted the robot's lines
+    (:meth:`wait_noted`), as a person hears them before answering.
+    """
 
     def __init__(self, session: zenoh.Session, robot: str, path: Path, *, frames: bool = True) -> None:
         self.writer = open_writer(path)
-        self._lock = threading.Lock()
-        self.counts: dict[str, int] = {}
-        keys = RECORDED_KEYS if frames else RECORDED_JSON_KEYS
-        self._subscribers: list[Any] = [
-            session.declare_subscriber(protocol.key(robot, relative), self._writer_for(relative))
-            for relative in keys
-        ]
+        self.counts: dict[str, int] = {}  # written
+        self._noted: dict[str, int] = {}  # arrived
+        self._noted_changed = threading.Condition()
+        self._arrived: queue.SimpleQueue[tuple[str, bytes, float] | None] = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._write_arrived, name="recorder", daemon=True)
+        self._thread.start()
+        self._prefix = protocol.key(robot, "")
+        self._keys = frozenset(RECORDED_KEYS if frames else RECORDED_JSON_KEYS)
+        self._subscriber = session.declare_subscriber(protocol.key(robot, "**"), self._note)
 
-    def _writer_for(self, relative: str) -> Any:
-        message = protocol.MESSAGES[relative][0] if relative in protocol.MESSAGES else None
+    def _note(self, sample: zenoh.Sample) -> None:
+        relative = str(sample.key_expr).removeprefix(self._prefix)
+        if relative not in self._keys:
+            return
+        with self._noted_changed:
+            self._arrived.put((relative, sample.payload.to_bytes(), time.time()))
+            self._noted[relative] = self._noted.get(relative, 0) + 1
+            self._noted_changed.notify_all()
 
-        def write(sample: zenoh.Sample) -> None:
-            payload = sample.payload.to_bytes()
+    def wait_noted(self, relative: str, count: int, timeout: float) -> bool:
+        """Whether ``count`` messages on ``relative`` have arrived (queued for the file) in ``timeout`` s."""
+        with self._noted_changed:
+            return self._noted_changed.wait_for(lambda: self._noted.get(relative, 0) >= count, timeout)
+
+    def _write_arrived(self) -> None:
+        while (item := self._arrived.get()) is not None:
+            relative, payload, stamp = item
+            message = protocol.MESSAGES[relative][0] if relative in protocol.MESSAGES else None
             try:
                 if message is not None:  # a frame is checked by the writer, which decodes it anyway
                     message.parse(payload)
-                with self._lock:
-                    self.writer.write(relative, payload, time.time())
-                    self.counts[relative] = self.counts.get(relative, 0) + 1
+                self.writer.write(relative, payload, stamp)
+                self.counts[relative] = self.counts.get(relative, 0) + 1
             except (RecordingError, protocol.ProtocolError) as exc:  # not recorded, and not fatal
                 log.warning("not recorded: %s", exc)
 
-        return write
-
     def close(self) -> None:
-        for subscriber in self._subscribers:
-            subscriber.undeclare()
-        with self._lock:
-            self.writer.close()
+        self._subscriber.undeclare()
+        self._arrived.put(None)  # after everything that arrived before the undeclare
+        self._thread.join()
+        self.writer.close()
         log.info("recorded %s into %s", self.counts, self.writer.path)

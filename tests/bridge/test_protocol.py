@@ -211,6 +211,40 @@ def test_the_recorder_keeps_good_messages_and_drops_bad_ones(tmp_path: Path) -> 
     assert said == ["first", "last"]
 
 
+def test_the_recorder_notes_at_once_and_writes_in_arrival_order(tmp_path: Path) -> None:
+    """A slow write (a frame's chunk) holds up neither Zenoh's callbacks nor the order of the file, and
+    the demo's teacher can wait until the robot's lines have arrived before it answers them."""
+    import threading
+
+    import zenoh
+
+    from bridge.config import ZenohSettings
+    from bridge.recording import SessionRecorder
+    from vision.recording import SessionReader
+
+    path = tmp_path / "session.mcap"
+    with zenoh.open(ZenohSettings(listen=[], robot="rec").to_zenoh()) as session:
+        recorder = SessionRecorder(session, "rec", path, frames=False)
+        write, release = recorder.writer.write, threading.Event()
+
+        def stalled_write(*args: Any) -> None:
+            release.wait(10)
+            write(*args)
+
+        recorder.writer.write = stalled_write  # type: ignore[method-assign]
+        said, heard = protocol.key("rec", protocol.SPEECH_OUT), protocol.key("rec", protocol.SPEECH_IN)
+        for turn in range(5):
+            session.put(said, protocol.SpeechOut(f"It's a mug {turn}.").encode())
+            assert recorder.wait_noted(protocol.SPEECH_OUT, turn + 1, 5.0)  # while nothing is written
+            session.put(heard, protocol.SpeechIn("Yes.").encode())
+        assert not recorder.counts
+        assert not recorder.wait_noted(protocol.SPEECH_OUT, 6, 0.1)
+        release.set()
+        recorder.close()
+    keys = [r.key for r in SessionReader(path, strict=True)]
+    assert keys == [protocol.SPEECH_OUT, protocol.SPEECH_IN] * 5, keys
+
+
 JSON_VALUES = st.recursive(
     st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=20),
     lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=12), inner, max_size=5),
