@@ -28,7 +28,7 @@ from bridge.recording import SessionRecorder
 from bridge.world import ROBOT, RobotService, ScriptedRobot
 from dialogue import machine
 from dialogue.machine import DialogueManager
-from dialogue.ports import KnownLabel, LabelSimilarity, Memory, Ports, Recognition, Speech
+from dialogue.ports import KnownLabel, LabelSimilarity, Memory, MemoryAnswer, Ports, Speech
 from dialogue.script import CameraSource, Script
 from dialogue.templates import with_article
 from vision.sources.spec import synthetic_spec
@@ -156,8 +156,8 @@ class _RecordingMemory:
         strips = [v.preview_png for v in views if isinstance(v, CollectedViews) and v.preview_png]
         self.report.previews.setdefault(label, []).extend(strips)
 
-    def recognise(self, views: object) -> Recognition:
-        return self.inner.recognise(views)
+    def recognize(self, views: object) -> MemoryAnswer:
+        return self.inner.recognize(views)
 
     def forget(self, label: str) -> bool:
         return self.inner.forget(label)

@@ -26,8 +26,8 @@ from dialogue.ports import (
     CollectStatus,
     Intent,
     KnownLabel,
+    MemoryAnswer,
     PortError,
-    Recognition,
     Scene,
     SceneObject,
     StateChange,
@@ -104,12 +104,12 @@ class ZenohMemory(Client):
         request = protocol.LearnRequest(label, features, collected[0].backbone)
         self.call(request, protocol.LearnReply, self.timeout)
 
-    def recognise(self, views: object) -> Recognition:
+    def recognize(self, views: object) -> MemoryAnswer:
         if not isinstance(views, CollectedViews) or not len(views.features):
             raise PortError("vision", "no views to recognise")
         request = protocol.RecognizeRequest(views.features, views.backbone)
         reply = self.call(request, protocol.RecognizeReply, self.timeout)
-        return Recognition(reply.label if reply.known else None, reply.confidence)
+        return MemoryAnswer(reply.label if reply.known else None, reply.confidence)
 
     def forget(self, label: str) -> bool:
         return self.call(protocol.ForgetRequest(label), protocol.ForgetReply, self.timeout).forgotten

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from dialogue.ports import CollectPurpose, CollectResult, Recognition
+from dialogue.ports import CollectPurpose, CollectResult, MemoryAnswer
 
 
 @dataclass
@@ -21,7 +21,7 @@ class Episode:
     rejected: set[str] = field(default_factory=set)  # labels the user corrected: never offered back
     name_attempts: int = 0  # answers without a usable name, and rejected names, in a row
     purpose: CollectPurpose = CollectPurpose.RECOGNISE  # what choosing one of several objects leads to
-    recognition: Recognition | None = None  # the learner's last answer on this object
+    recognition: MemoryAnswer | None = None  # the learner's last answer on this object
     result: CollectResult | None = None  # the last collection that ended
     kept_views: list[object] = field(default_factory=list)  # view handles to learn from
     kept_count: int = 0

@@ -18,7 +18,7 @@ from dialogue.ports import (
     CollectResult,
     CollectStatus,
     Intent,
-    Recognition,
+    MemoryAnswer,
     Understood,
     ViewsProgress,
 )
@@ -109,18 +109,18 @@ class Interpreters(Context):
         self.timers.disarm("views")
         self.episode.result = result
         if result.status == CollectStatus.COMPLETE:
-            self.episode.recognition = self._recognise(request.purpose, result.views)
+            self.episode.recognition = self._recognize(request.purpose, result.views)
         elif result.views is not None and request.purpose == CollectPurpose.LEARN:
             self.episode.kept_views.append(result.views)
             self.episode.kept_count += max(0, result.count)
         self.trigger(STATUS_TRIGGER.get(result.status, VIEWS_FAILED))
 
-    def _recognise(self, purpose: CollectPurpose, views: object) -> Recognition | None:
+    def _recognize(self, purpose: CollectPurpose, views: object) -> MemoryAnswer | None:
         """What the object is: asked for ("What is this?"), or to check a name being taught (issue 12)."""
         if purpose == CollectPurpose.LEARN and not self._known():
             return None
-        recognition = self.ports.memory.recognise(views)
-        return Recognition(clean_label(recognition.label), recognition.confidence)
+        recognition = self.ports.memory.recognize(views)
+        return MemoryAnswer(clean_label(recognition.label), recognition.confidence)
 
     def interpret_timer(self, event: EventData) -> None:
         name = event.kwargs["name"]

@@ -6,7 +6,7 @@ tests implement them in process. The dataclasses here are the only things that c
 
 Long operations are asynchronous: ``Perception.start_collect`` returns at once and the perception side later
 calls the manager's ``on_views_progress`` / ``on_views_collected`` (see docs/DIALOGUE.md). Short operations
-(parse, recognise, learn, forget, list) are blocking calls that either answer or raise ``PortError``.
+(parse, recognize, learn, forget, list) are blocking calls that either answer or raise ``PortError``.
 """
 
 from __future__ import annotations
@@ -129,7 +129,7 @@ class CollectResult:
 
 
 @dataclass(frozen=True)
-class Recognition:
+class MemoryAnswer:
     """The learner's answer; ``label`` None means the open-set answer *unknown*."""
 
     label: str | None
@@ -176,7 +176,7 @@ class Memory(Protocol):
         """Learn ``label`` from the given view handles (one or more partial collections)."""
         ...
 
-    def recognise(self, views: object) -> Recognition: ...
+    def recognize(self, views: object) -> MemoryAnswer: ...
 
     def forget(self, label: str) -> bool: ...
 

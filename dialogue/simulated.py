@@ -29,8 +29,8 @@ from dialogue.ports import (
     Intent,
     KnownLabel,
     LabelSimilarity,
+    MemoryAnswer,
     Ports,
-    Recognition,
     Scene,
     SceneObject,
     StateChange,
@@ -167,20 +167,20 @@ class SimulatedMemory:
         shown = [(v.category, v.instance, v.session) for v in views if isinstance(v, SimulatedViews)]
         self.taught.setdefault(label, []).extend(shown)
 
-    def recognise(self, views: object) -> Recognition:
+    def recognize(self, views: object) -> MemoryAnswer:
         if not isinstance(views, SimulatedViews) or not self.taught:
-            return Recognition(None, 0.0)
+            return MemoryAnswer(None, 0.0)
         for label in sorted(self.taught):
             showings = self.taught[label]
             if (views.category, views.instance, views.session) in showings:
-                return Recognition(label, 0.9)
+                return MemoryAnswer(label, 0.9)
             if any(c == views.category and i == views.instance for c, i, _ in showings):
-                return Recognition(label, 0.75)
+                return MemoryAnswer(label, 0.75)
             if any(c == views.category for c, _, _ in showings):
-                return Recognition(label, 0.5)
+                return MemoryAnswer(label, 0.5)
         if self.open_set:
-            return Recognition(None, 0.0)
-        return Recognition(sorted(self.taught)[0], 1.0 / len(self.taught))
+            return MemoryAnswer(None, 0.0)
+        return MemoryAnswer(sorted(self.taught)[0], 1.0 / len(self.taught))
 
     def forget(self, label: str) -> bool:
         label = self.aliases.get(label, label)

@@ -14,9 +14,9 @@ from dialogue.ports import (
     CollectStatus,
     Intent,
     KnownLabel,
+    MemoryAnswer,
     PortError,
     Ports,
-    Recognition,
     Scene,
     SceneObject,
     Understood,
@@ -62,7 +62,7 @@ class FakePerception:
 class FakeMemory:
     known: dict[str, list[object]] = field(default_factory=dict)
     aliases: dict[str, str] = field(default_factory=dict)
-    answer: Recognition = field(default_factory=lambda: Recognition(None, 0.0))
+    answer: MemoryAnswer = field(default_factory=lambda: MemoryAnswer(None, 0.0))
     recognised_with: list[object] = field(default_factory=list)
     fail: bool = False
 
@@ -74,7 +74,7 @@ class FakeMemory:
         self._check()
         self.known.setdefault(label, []).extend(views)
 
-    def recognise(self, views: object) -> Recognition:
+    def recognize(self, views: object) -> MemoryAnswer:
         self._check()
         self.recognised_with.append(views)
         return self.answer

@@ -7,7 +7,7 @@ from dialogue_fakes import Rig
 
 from dialogue.config import DialogueConfig
 from dialogue.machine import STATES, TRANSITIONS, DialogueManager, clean_label
-from dialogue.ports import CollectPurpose, CollectStatus, Intent, Recognition, Scene, SceneObject, Understood
+from dialogue.ports import CollectPurpose, CollectStatus, Intent, MemoryAnswer, Scene, SceneObject, Understood
 from dialogue.table import INPUTS
 
 SEVERAL = Scene((SceneObject("a"), SceneObject("b")))
@@ -27,7 +27,7 @@ def learning_rig(label: str = "mug", **config: object) -> Rig:
 def test_paper_dialogue_wrong_recognition_is_corrected() -> None:
     rig = Rig()
     rig.teach("shampoo")
-    rig.memory.answer = Recognition("shampoo", 0.9)
+    rig.memory.answer = MemoryAnswer("shampoo", 0.9)
     assert rig.user("recognize") == []
     assert rig.state == "recognising" and rig.request.purpose == CollectPurpose.RECOGNISE
     assert rig.views() == ["It's a shampoo."]
@@ -58,7 +58,7 @@ def test_paper_dialogue_wrong_entity_is_clarified() -> None:
 def test_confident_recognition_confirmed() -> None:
     rig = Rig()
     rig.teach("mug")
-    rig.memory.answer = Recognition("mug", 0.95)
+    rig.memory.answer = MemoryAnswer("mug", 0.95)
     rig.user("recognize")
     assert rig.views() == ["It's a mug."]
     assert rig.state == "awaiting_feedback"
@@ -69,7 +69,7 @@ def test_confident_recognition_confirmed() -> None:
 def test_low_confidence_recognition_is_a_question() -> None:
     rig = Rig()
     rig.teach("mug")
-    rig.memory.answer = Recognition("mug", 0.3)
+    rig.memory.answer = MemoryAnswer("mug", 0.3)
     rig.user("recognize")
     assert rig.views() == ["I think it's a mug?"]
 
@@ -77,7 +77,7 @@ def test_low_confidence_recognition_is_a_question() -> None:
 def test_article_follows_the_label() -> None:
     rig = Rig()
     rig.teach("apple")
-    rig.memory.answer = Recognition("apple", 0.9)
+    rig.memory.answer = MemoryAnswer("apple", 0.9)
     rig.user("recognize")
     assert rig.views() == ["It's an apple."]
 
@@ -189,7 +189,7 @@ def test_recognition_views_watchdog() -> None:
 def test_feedback_rejection_without_name() -> None:
     rig = Rig()
     rig.teach("mug")
-    rig.memory.answer = Recognition("mug", 0.9)
+    rig.memory.answer = MemoryAnswer("mug", 0.9)
     rig.user("recognize")
     rig.views()
     assert rig.user("reject") == ["Oh, what is it then?"]
@@ -199,7 +199,7 @@ def test_feedback_rejection_without_name() -> None:
 def test_feedback_time_out() -> None:
     rig = Rig()
     rig.teach("mug")
-    rig.memory.answer = Recognition("mug", 0.3)
+    rig.memory.answer = MemoryAnswer("mug", 0.3)
     rig.user("recognize")
     assert rig.views() == ["I think it's a mug?"]
     assert rig.advance(21) == ["I didn't get an answer, so let's leave it for now."]
@@ -210,7 +210,7 @@ def test_a_statement_is_not_followed_by_an_unanswered_question() -> None:
     # "It's a mug." asked nothing: the feedback window closes without "I didn't get an answer".
     rig = Rig()
     rig.teach("mug")
-    rig.memory.answer = Recognition("mug", 0.9)
+    rig.memory.answer = MemoryAnswer("mug", 0.9)
     rig.user("recognize")
     assert rig.views() == ["It's a mug."]
     assert rig.advance(21) == []
@@ -270,7 +270,7 @@ def test_confirm_with_a_new_name_is_a_name() -> None:
 def test_confirm_with_another_label_corrects_a_recognition() -> None:
     rig = Rig()
     rig.teach("shampoo")
-    rig.memory.answer = Recognition("shampoo", 0.9)
+    rig.memory.answer = MemoryAnswer("shampoo", 0.9)
     rig.user("recognize")
     assert rig.views() == ["It's a shampoo."]
     assert rig.user("confirm", "laundry detergent") == ["Did you say laundry detergent?"]
@@ -344,7 +344,7 @@ def test_dissimilar_label_is_not_asked_about() -> None:
 def test_a_corrected_recognition_is_not_offered_as_the_same() -> None:
     rig = Rig()
     rig.teach("mug")
-    rig.memory.answer = Recognition("mug", 0.9)
+    rig.memory.answer = MemoryAnswer("mug", 0.9)
     rig.user("recognize")
     rig.views()
     rig.user("reject", "cup")
@@ -714,10 +714,10 @@ def test_an_unexpected_port_exception_is_answered() -> None:
 # --- a name that looks wrong (issue 12) ------------------------------------------------------------------
 
 
-MUG_SURELY = Recognition("mug", 0.9)
+MUG_SURELY = MemoryAnswer("mug", 0.9)
 
 
-def doubting_rig(answer: Recognition = MUG_SURELY) -> Rig:
+def doubting_rig(answer: MemoryAnswer = MUG_SURELY) -> Rig:
     rig = Rig()
     rig.teach("mug")
     rig.memory.answer = answer
@@ -760,10 +760,10 @@ def test_help_repeats_the_doubt() -> None:
 
 @pytest.mark.parametrize(
     "answer",
-    [Recognition("mug", 0.4), Recognition(None, 0.0), Recognition("banana", 0.9)],
+    [MemoryAnswer("mug", 0.4), MemoryAnswer(None, 0.0), MemoryAnswer("banana", 0.9)],
     ids=["unsure", "unknown", "same name"],
 )
-def test_no_doubt_when_unsure_unknown_or_the_same(answer: Recognition) -> None:
+def test_no_doubt_when_unsure_unknown_or_the_same(answer: MemoryAnswer) -> None:
     rig = doubting_rig(answer)
     assert rig.views() == ["I finished learning the banana."]
 
@@ -772,7 +772,7 @@ def test_no_doubt_about_a_label_the_user_already_corrected() -> None:
     # "It's a shampoo." "No, it's laundry detergent.": the shampoo look-alike is what the user corrected.
     rig = Rig()
     rig.teach("shampoo")
-    rig.memory.answer = Recognition("shampoo", 0.9)
+    rig.memory.answer = MemoryAnswer("shampoo", 0.9)
     rig.user("recognize")
     rig.views()
     rig.user("reject", "laundry detergent")
@@ -783,7 +783,7 @@ def test_no_doubt_about_a_label_the_user_already_corrected() -> None:
 def test_no_doubt_after_the_user_said_it_is_something_new() -> None:
     rig = Rig()
     rig.teach("mug")
-    rig.memory.answer = Recognition("mug", 0.9)
+    rig.memory.answer = MemoryAnswer("mug", 0.9)
     rig.user("request_learn", "cup")
     assert rig.user("confirm") == ["Is a cup the same as the mug?"]
     rig.user("reject")

@@ -17,7 +17,7 @@ from dialogue.ports import (
     CollectResult,
     CollectStatus,
     Intent,
-    Recognition,
+    MemoryAnswer,
     Scene,
     SceneObject,
     Understood,
@@ -136,7 +136,7 @@ def apply(rig: Rig, event: object) -> list[str]:
     elif isinstance(event, Failures):
         rig.memory.fail, rig.perception.fail = event.memory, event.perception
     elif isinstance(event, Answer):
-        rig.memory.answer = Recognition(event.label, event.confidence)
+        rig.memory.answer = MemoryAnswer(event.label, event.confidence)
     return rig.speech.said[before:]
 
 
