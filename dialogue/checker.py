@@ -23,7 +23,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 from dialogue.clock import OffsetClock
@@ -126,14 +126,7 @@ class InProcessRobot:
         self.clock = OffsetClock()
         self.memory = ports.memory
         self.manager = DialogueManager(
-            Ports(
-                understanding=ports.understanding,
-                perception=ports.perception,
-                memory=ports.memory,
-                speech=self.recorder,
-                listener=ports.listener,
-                similarity=ports.similarity,
-            ),
+            replace(ports, speech=self.recorder),
             config=script.config(),
             clock=self.clock,
         )
