@@ -135,6 +135,7 @@ class SceneLogger:
         self._drawn_at = -math.inf  # camera stamp of the last frame drawn
         self._depth_at = -math.inf  # and of the last depth image
         self._bare: float | None = None  # stamp of a frame drawn without vision's report
+        self._early: VisionObjects | None = None  # a report drawn before its frame came: points to add
         self._report_seen = time.monotonic()  # of the last vision report (or the start: vision may come)
         self._pinhole: tuple[float, ...] | None = None
         self._collecting = False
@@ -149,7 +150,12 @@ class SceneLogger:
         stamp = _frame_stamp(payload)
         with self._lock:
             self._frames.append((stamp, payload))
-            if time.monotonic() - self._report_seen > VISION_QUIET_S and self._due(stamp):
+            if self._early is not None and self._early.stamp == stamp:
+                frame = protocol.parse_frame(payload)
+                self._draw_frame(frame)
+                self._draw_objects(self._early, frame)
+                self._early = None
+            elif time.monotonic() - self._report_seen > VISION_QUIET_S and self._due(stamp):
                 self._draw_frame(protocol.parse_frame(payload))
                 self._bare = stamp
 
@@ -164,6 +170,8 @@ class SceneLogger:
                 if frame is not None:
                     self._draw_frame(frame)
                 self._draw_objects(report, frame)
+                # The frame's subscriber may lag behind vision's report (its own thread, under load).
+                self._early = report if frame is None else None
             self._bare = None
 
     def _due(self, stamp: float) -> bool:

@@ -115,6 +115,26 @@ def test_frames_are_drawn_at_a_bounded_rate_with_segments_coloured_by_track(tmp_
     assert "camera" in timelines(path, "/world/camera/color")
 
 
+def test_a_report_that_arrives_before_its_frame_is_drawn_with_its_points_when_the_frame_comes(
+    tmp_path: Path,
+) -> None:
+    """Frames and vision's reports come on separate subscriber threads: vision may win the race."""
+    pipeline = VisionPipeline()
+    shown = render_showing("mug", 1, 1, n_frames=3)
+    path = tmp_path / "scene.rrd"
+    scene = saved_scene(path, ViewConfig(max_hz=100.0))
+    for i, frame in enumerate(shown):
+        frame.stamp = 1000.0 + i
+        scene.objects(protocol.VisionObjects.from_result(pipeline.process(frame), frame.frame_id))
+        scene.frame(encode_frame(frame))
+    scene.stream.flush()
+    scene.stream.disconnect()
+    counts = rows(path)
+    assert scene.frames_drawn == 3
+    assert counts["/world/camera/objects"] == 6  # boxes at once, again with the frame
+    assert counts["/world/segments"] == 3 and counts["/world/camera/color"] == 3
+
+
 def test_dialogue_recognition_and_memory_are_logged_on_the_turn_timeline(tmp_path: Path) -> None:
     path = tmp_path / "talk.rrd"
     scene = saved_scene(path, ViewConfig())

@@ -14,7 +14,8 @@ import subprocess
 import sys
 import time
 import urllib.request
-from collections.abc import Iterator
+from collections import Counter
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -118,11 +119,13 @@ def replay_with_view(recording: Path) -> Iterator[tuple[str, subprocess.Popen[st
         process.wait(timeout=30)
 
 
-def _wait(condition: Any, what: str, timeout: float = LOAD_TIMEOUT_S) -> None:
+def _wait(
+    condition: Any, what: str, seen: Callable[[], object] = lambda: None, timeout: float = LOAD_TIMEOUT_S
+) -> None:
     deadline = time.monotonic() + timeout
     while not condition():
         if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
+            raise AssertionError(f"timed out waiting for {what} (last seen: {seen()})")
         time.sleep(0.25)
 
 
@@ -134,6 +137,8 @@ def test_the_web_viewer_shows_the_replayed_session(tmp_path: Path) -> None:
         _wait(lambda: page.evaluate("typeof window._handle") == "object", "the viewer's wasm to start")
         assert page.evaluate("window._handle.has_panicked()") is False
         held = tmp_path / "viewer.rrd"
+        drawn = ("/world/camera/color", "/world/segments", "/world/plane")
+        counts: Counter[str] = Counter()
 
         def viewer_has_the_session() -> bool:  # the stream arrives after the page has started
             saved = page.evaluate(SAVE_RECORDING)
@@ -141,20 +146,23 @@ def test_the_web_viewer_shows_the_replayed_session(tmp_path: Path) -> None:
                 return False
             held.write_bytes(base64.b64decode(saved))
             try:
-                counts = rows(held)
+                counts.clear()
+                counts.update(rows(held))
             except ValueError:  # no recording in it yet (the blueprint comes first)
                 return False
-            return counts["/dialogue/transcript"] == 4 and counts["/world/camera/objects"] == FRAMES
+            # The viewer ingests what arrives a little per drawn frame: wait for every entity.
+            return (
+                counts["/dialogue/transcript"] == 4
+                and counts["/world/camera/objects"] == FRAMES
+                and all(counts[entity] > 0 for entity in drawn)
+            )
 
-        _wait(viewer_has_the_session, "the viewer to receive the session")
+        _wait(viewer_has_the_session, "the viewer to receive the session", lambda: dict(counts))
         time.sleep(2.0)  # a few frames for the software rasteriser to draw it
         shot = base64.b64decode(page.call("Page.captureScreenshot", format="png")["data"])
         (tmp_path / "view.png").write_bytes(shot)
         if os.environ.get("APPRENTICE_VIEW_SCREENSHOT"):  # docs/VIEW.md's picture, on request
             Path(os.environ["APPRENTICE_VIEW_SCREENSHOT"]).write_bytes(shot)
         assert process.poll() is None, "the view went down with the replay"
-    counts = rows(held)
-    for entity in ("/world/camera/color", "/world/segments", "/world/plane", "/dialogue/transcript"):
-        assert counts[entity] > 0, entity
     assert shot.startswith(b"\x89PNG") and len(shot) > 10_000
     assert process.returncode == 0
