@@ -31,7 +31,7 @@ from dialogue.machine import DialogueManager
 from dialogue.ports import KnownLabel, LabelSimilarity, Memory, MemoryAnswer, Ports, Speech
 from dialogue.script import CameraSource, Script
 from dialogue.templates import with_article
-from vision.sources.spec import synthetic_spec
+from vision.sources.spec import SyntheticSpec
 
 log = logging.getLogger(__name__)
 MAX_EXCHANGES = 8
@@ -40,48 +40,31 @@ SETTLE_TIMEOUT_S = 90.0
 
 
 @dataclass(frozen=True)
-class Showing:
-    """One object in front of the robot: corpus category, instance and session."""
-
-    category: str
-    instance: int = 1
-    session: int = 1
-
-    @property
-    def label(self) -> str:
-        return self.category.replace("_", " ")
-
-    @property
-    def scene(self) -> str:
-        return synthetic_spec(self.category, self.instance, self.session)
-
-
-@dataclass(frozen=True)
 class Step:
-    showing: Showing
+    showing: SyntheticSpec  # corpus category, instance and session
     opening: str  # what the teacher says first: "This is a ..." (teach) or "What is this?" (ask)
 
 
 DEFAULT_PLAN = (
-    Step(Showing("mug"), "What is this?"),  # nothing known yet: the robot asks what it is
-    Step(Showing("banana"), "This is a banana."),
-    Step(Showing("shampoo"), "This is a shampoo."),
-    Step(Showing("mug", 2, 3), "What is this?"),  # another mug, another table and light
-    Step(Showing("banana", 2, 4), "What is this?"),
-    Step(Showing("shampoo", 2, 2), "What is this?"),
-    Step(Showing("laundry_detergent"), "What is this?"),  # new: mistaken for a known one, corrected
-    Step(Showing("laundry_detergent", 2, 3), "What is this?"),
+    Step(SyntheticSpec("mug"), "What is this?"),  # nothing known yet: the robot asks what it is
+    Step(SyntheticSpec("banana"), "This is a banana."),
+    Step(SyntheticSpec("shampoo"), "This is a shampoo."),
+    Step(SyntheticSpec("mug", 2, 3), "What is this?"),  # another mug, another table and light
+    Step(SyntheticSpec("banana", 2, 4), "What is this?"),
+    Step(SyntheticSpec("shampoo", 2, 2), "What is this?"),
+    Step(SyntheticSpec("laundry_detergent"), "What is this?"),  # new: mistaken for a known one, corrected
+    Step(SyntheticSpec("laundry_detergent", 2, 3), "What is this?"),
 )
 
 # The shipped recording's session (corpora/recordings): three objects taught — the third after the
 # robot mistook it for the first and was corrected — then each asked about from another view.
 THREE_PLAN = (
-    Step(Showing("mug"), "This is a mug."),
-    Step(Showing("banana"), "This is a banana."),
-    Step(Showing("cup"), "What is this?"),
-    Step(Showing("mug", 2, 3), "What is this?"),
-    Step(Showing("banana", 2, 4), "What is this?"),
-    Step(Showing("cup", 1, 2), "What is this?"),
+    Step(SyntheticSpec("mug"), "This is a mug."),
+    Step(SyntheticSpec("banana"), "This is a banana."),
+    Step(SyntheticSpec("cup"), "What is this?"),
+    Step(SyntheticSpec("mug", 2, 3), "What is this?"),
+    Step(SyntheticSpec("banana", 2, 4), "What is this?"),
+    Step(SyntheticSpec("cup", 1, 2), "What is this?"),
 )
 PLANS = {"tour": DEFAULT_PLAN, "three": THREE_PLAN}
 
@@ -241,12 +224,12 @@ def _play(
     started: float,
     recorder: SessionRecorder | None = None,
 ) -> None:
-    showing = step.showing
+    showing, scene, truth = step.showing, str(step.showing), _label(step.showing)
     robot.show(CameraSource("synthetic", showing.category, showing.instance, showing.session))
-    report.lines.append(Line("show", showing.scene, time.perf_counter() - started))
+    report.lines.append(Line("show", scene, time.perf_counter() - started))
     utterance: str | None = step.opening
     asked = step.opening == "What is this?"
-    known = any(k.label == showing.label for k in robot.known())
+    known = any(k.label == truth for k in robot.known())
     manager = robot.manager
     for _ in range(MAX_EXCHANGES):
         if utterance is None:
@@ -260,9 +243,14 @@ def _play(
         if not robot.node.wait_idle(SETTLE_TIMEOUT_S, heard=teacher.said):
             log.warning("the robot was still busy after %.0f s", SETTLE_TIMEOUT_S)
         if asked and manager.state in (machine.AWAITING_FEEDBACK, machine.ASKING_NAME):
-            report.recognitions.append(Recognised(showing.scene, showing.label, manager.recognised, known))
+            report.recognitions.append(Recognised(scene, truth, manager.recognised, known))
             asked = False
-        utterance = _answer(manager, showing.label)
+        utterance = _answer(manager, truth)
+
+
+def _label(showing: SyntheticSpec) -> str:
+    """What the teacher calls the object shown: its category's words (``laundry detergent``)."""
+    return showing.category.replace("_", " ")
 
 
 def _answer(manager: DialogueManager, truth: str) -> str | None:
