@@ -8,6 +8,7 @@ recording never holds a message the nodes would refuse.
 
 from __future__ import annotations
 
+import functools
 import logging
 import queue
 import threading
@@ -39,11 +40,15 @@ def open_reader(path: str | Path, strict: bool = False) -> SessionReader:
 class SessionRecorder:
     """Subscribes to the recorded keys of ``robot`` and streams them into ``path`` until closed.
 
-    One subscriber on all of the robot's keys keeps the messages in the order Zenoh delivered them
-    (a subscriber per key would get them on separate threads, so "Yes." could land before the line it
-    answered); its callback only notes each message, and one writer thread checks and writes them, so
-    a slow write (a frame's chunk) never holds up Zenoh's threads. A program that answers the robot
-    at machine speed (the demo's teacher) first waits until the recorder has noted the robot's lines
+    One subscriber per recorded key, so that with ``frames=False`` the camera's frames are never
+    sent to this session at all (``apprentice record --no-frames`` on another machine). Each
+    callback runs on the Zenoh thread that delivers the sample (``indirect=False``, zenoh-python's
+    unstable option, pinned with eclipse-zenoh), so the messages are noted in the order Zenoh
+    delivered them, across keys, as one wildcard subscriber would: zenoh-python's default gives each
+    subscriber a Python thread of its own, and "Yes." could then land before the line it answered.
+    The callback only notes each message; one writer thread checks and writes them, so a slow write
+    (a frame's chunk) never holds up Zenoh's threads. A program that answers the robot at machine
+    speed (the demo's teacher) first waits until the recorder has noted the robot's lines
     (:meth:`wait_noted`), as a person hears them before answering.
     """
 
@@ -55,14 +60,15 @@ class SessionRecorder:
         self._arrived: queue.SimpleQueue[tuple[str, bytes, float] | None] = queue.SimpleQueue()
         self._thread = threading.Thread(target=self._write_arrived, name="recorder", daemon=True)
         self._thread.start()
-        self._prefix = protocol.key(robot, "")
-        self._keys = frozenset(RECORDED_KEYS if frames else RECORDED_JSON_KEYS)
-        self._subscriber = session.declare_subscriber(protocol.key(robot, "**"), self._note)
+        self._subscribers = [
+            session.declare_subscriber(
+                protocol.key(robot, relative),
+                zenoh.handlers.Callback(functools.partial(self._note, relative), indirect=False),
+            )
+            for relative in (RECORDED_KEYS if frames else RECORDED_JSON_KEYS)
+        ]
 
-    def _note(self, sample: zenoh.Sample) -> None:
-        relative = str(sample.key_expr).removeprefix(self._prefix)
-        if relative not in self._keys:
-            return
+    def _note(self, relative: str, sample: zenoh.Sample) -> None:
         with self._noted_changed:
             self._arrived.put((relative, sample.payload.to_bytes(), time.time()))
             self._noted[relative] = self._noted.get(relative, 0) + 1
@@ -86,7 +92,8 @@ class SessionRecorder:
                 log.warning("not recorded: %s", exc)
 
     def close(self) -> None:
-        self._subscriber.undeclare()
+        for subscriber in self._subscribers:
+            subscriber.undeclare()
         self._arrived.put(None)  # after everything that arrived before the undeclare
         self._thread.join()
         self.writer.close()

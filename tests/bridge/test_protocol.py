@@ -245,6 +245,63 @@ def test_the_recorder_notes_at_once_and_writes_in_arrival_order(tmp_path: Path) 
     assert keys == [protocol.SPEECH_OUT, protocol.SPEECH_IN] * 5, keys
 
 
+@pytest.mark.parametrize("remote", [False, True], ids=["same session", "over loopback"])
+def test_the_recorder_writes_messages_on_different_keys_in_the_order_they_were_published(
+    tmp_path: Path, remote: bool
+) -> None:
+    """Nobody waits here: the robot's lines and the user's answers go out back to back on their two
+    keys, and the file holds them in publishing order (a Python thread per key's subscriber, zenoh-
+    python's default, reordered them)."""
+    from bridge.recording import SessionRecorder
+    from bridge.world import open_loopback_pair
+    from vision.recording import SessionReader
+
+    path, turns = tmp_path / "session.mcap", 200
+    with open_loopback_pair() as (robot, client):
+        recorder = SessionRecorder(client if remote else robot, "rec", path, frames=False)
+        said, heard = (
+            robot.declare_publisher(protocol.key("rec", relative))
+            for relative in (protocol.SPEECH_OUT, protocol.SPEECH_IN)
+        )
+        _wait_matching(said, heard)
+        for turn in range(turns):
+            said.put(protocol.SpeechOut(f"robot {turn}").encode())
+            heard.put(protocol.SpeechIn(f"user {turn}").encode())
+        assert recorder.wait_noted(protocol.SPEECH_IN, turns, 30.0)
+        recorder.close()
+    texts = [protocol.MESSAGES[r.key][0].parse(r.payload).text for r in SessionReader(path, strict=True)]
+    assert texts == [line for turn in range(turns) for line in (f"robot {turn}", f"user {turn}")]
+
+
+@pytest.mark.parametrize("frames", [False, True])
+def test_a_recorder_without_frames_is_not_sent_them(tmp_path: Path, frames: bool) -> None:
+    """``--no-frames``: the camera's frames do not even travel to the recorder's session."""
+    from bridge.recording import SessionRecorder
+    from bridge.world import open_loopback_pair
+
+    with open_loopback_pair() as (robot, client):
+        recorder = SessionRecorder(client, "rec", tmp_path / "session.mcap", frames=frames)
+        camera, errors = (
+            robot.declare_publisher(protocol.key("rec", relative))
+            for relative in (protocol.CAMERA_RGBD, protocol.ERRORS)
+        )
+        _wait_matching(errors)  # the recorder's last subscription has reached the robot's session
+        if frames:
+            _wait_matching(camera)
+        assert camera.matching_status.matching is frames
+        recorder.close()
+
+
+def _wait_matching(*publishers: Any) -> None:
+    """Until each publisher has a subscriber (a declaration takes a moment to cross the link)."""
+    import time
+
+    deadline = time.monotonic() + 30.0
+    while not all(p.matching_status.matching for p in publishers):
+        assert time.monotonic() < deadline, "the recorder's subscriptions did not arrive"
+        time.sleep(0.01)
+
+
 JSON_VALUES = st.recursive(
     st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=20),
     lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=12), inner, max_size=5),
