@@ -16,6 +16,11 @@ Post-processing (``standardize``): the normals half is standardised with the shi
 statistics, each stream is L2-normalised and weighted (``color_weight`` and ``1 - color_weight``) so
 that the stream balance does not depend on the two networks' feature scales. Every choice (pooling,
 input size, input normalisation, weight) is the measured best of docs/FEATURES.md.
+
+A view without depth (``FeatureInput.depth_measured`` False: a photograph) has no normals stream: its
+flat normals crop is a stand-in, not a measurement, so it is not run through the normals network and
+its raw normals half is NaN (missing, as invalid depth pixels are). Its feature is the colour stream
+alone, scaled to the norm of an RGB-D feature (:func:`weigh_streams`). RGB-D views are unchanged.
 """
 
 from __future__ import annotations
@@ -195,8 +200,9 @@ class TwoStreamConfig:
 class TwoStreamExtractor(FeatureExtractor):
     """Colour crop through ImageNet EfficientNet-Lite0, normals crop through the shipped resnet10.
 
-    ``extract_raw`` gives ``[colour (1280), normals (512)]`` pooled vectors (what the cache stores);
-    ``standardize`` applies the normals standardiser and the per-stream L2 weighting.
+    ``extract_raw`` gives ``[colour (1280), normals (512)]`` pooled vectors (what the cache stores;
+    the normals half NaN for a view without depth); ``standardize`` applies the normals standardiser
+    and the per-stream L2 weighting.
     """
 
     def __init__(self, config: TwoStreamConfig | None = None) -> None:
@@ -256,17 +262,24 @@ class TwoStreamExtractor(FeatureExtractor):
         return weigh_streams(x, LITE0_WIDTH, self.config.color_weight)
 
     def extract_raw(self, views: Sequence[FeatureInput]) -> FloatArray:
-        import torch
-
         def run(batch: Sequence[FeatureInput]) -> FloatArray:
-            colors, normal_maps = np.stack([v.color for v in batch]), np.stack([v.normals for v in batch])
-            color = self._prepare(colors, self.config.input_size, self._color_norm)
-            normals = self._prepare(normal_maps, self.normals_size, self._normals_norm)
+            color = self._prepare(
+                np.stack([v.color for v in batch]), self.config.input_size, self._color_norm
+            )
             c = self._pool(self.color_model.forward_features(color))  # type: ignore[operator]
-            n = self.normals_model(normals)
-            return torch.cat([c, n], dim=1).float().cpu().numpy()
+            return np.concatenate([c.float().cpu().numpy(), self._normals_stream(batch)], axis=1)
 
         return extract_in_batches(views, self.config.batch_size, self.dim, run)
+
+    def _normals_stream(self, batch: Sequence[FeatureInput]) -> FloatArray:
+        """Pooled normals features of the views with measured depth; NaN rows for the others."""
+        measured = [i for i, v in enumerate(batch) if v.depth_measured]
+        out = np.full((len(batch), NORMALS_WIDTH), np.nan, dtype=np.float32)
+        if measured:
+            maps = np.stack([batch[i].normals for i in measured])
+            pooled = self.normals_model(self._prepare(maps, self.normals_size, self._normals_norm))
+            out[measured] = pooled.float().cpu().numpy()
+        return out
 
     def _pool(self, maps: torch.Tensor) -> torch.Tensor:
         return maps.amax(dim=(2, 3)) if self.config.pooling == "max" else maps.mean(dim=(2, 3))
@@ -297,11 +310,20 @@ def weigh_streams(features: FloatArray, split: int, color_weight: float) -> Floa
 
     Why: the learner L2-normalises the concatenation, where a stream with the larger norm would
     dominate whatever its worth; per-stream normalisation makes ``color_weight`` the only knob.
+
+    A row whose normals half is NaN (a view without depth) has no normals stream: it becomes
+    ``[s c/|c|, 0]`` with ``s = sqrt(w² + (1-w)²)``, the norm of every two-stream row, so that its
+    distances are on the same scale whether or not the learner normalises.
     """
     x = np.asarray(features, dtype=np.float32)
     color, normals = x[:, :split], x[:, split:]
     cn = np.maximum(np.linalg.norm(color, axis=1, keepdims=True), 1e-12)
     nn = np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
-    return np.concatenate([color_weight * color / cn, (1.0 - color_weight) * normals / nn], axis=1).astype(
-        np.float32
-    )
+    out = np.concatenate([color_weight * color / cn, (1.0 - color_weight) * normals / nn], axis=1)
+    no_depth = np.isnan(normals).any(axis=1)
+    if no_depth.any():
+        norm = np.hypot(color_weight, 1.0 - color_weight)
+        out[no_depth] = np.concatenate(
+            [norm * color[no_depth] / cn[no_depth], np.zeros_like(normals[no_depth])], axis=1
+        )
+    return out.astype(np.float32)

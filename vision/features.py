@@ -70,12 +70,17 @@ class FeatureInput:
 
     ``mask`` marks object pixels of the crops (the hand-made baseline histograms only those);
     ``extents`` are the object's sorted 3-D extents in metres, when the pipeline measured them.
+    ``depth_measured`` is False only for a view that came without any depth (a photograph, e.g.
+    COIL-100): its ``normals`` crop is then a flat stand-in, not a measurement, and the default
+    extractor leaves it out (vision.efficientnet). Every RGB-D frame (camera, recording, render)
+    keeps the default True: missing depth pixels inside a measured frame are not "no depth".
     """
 
     color: npt.NDArray[np.uint8]
     normals: npt.NDArray[np.uint8]
     mask: npt.NDArray[np.bool_] | None = None
     extents: npt.NDArray[np.float32] | None = None
+    depth_measured: bool = True
 
     def __post_init__(self) -> None:
         for name in ("color", "normals"):
@@ -91,7 +96,8 @@ class FeatureInput:
 
     @classmethod
     def from_view(cls, view: Any) -> FeatureInput:
-        """Adapt any object with ``color`` and ``normals`` (and optionally ``mask``, ``extents``)."""
+        """Adapt any object with ``color`` and ``normals`` (and optionally ``mask``, ``extents``,
+        ``depth_measured``)."""
         extents = getattr(view, "extents", None)
         mask = getattr(view, "mask", None)
         return cls(
@@ -99,10 +105,15 @@ class FeatureInput:
             normals=view.normals,
             mask=None if mask is None else np.asarray(mask, dtype=bool),
             extents=None if extents is None else np.sort(np.asarray(extents, dtype=np.float32))[::-1].copy(),
+            depth_measured=bool(getattr(view, "depth_measured", True)),
         )
 
     def digest(self) -> str:
-        """sha256 over everything an extractor may read: the cache key of this view."""
+        """sha256 over everything an extractor may read: the cache key of this view.
+
+        A view without depth hashes one marker more; an RGB-D view's key is what it always was, so
+        its cached features stay valid.
+        """
         h = hashlib.sha256()
         for part in (self.color, self.normals, self.mask, self.extents):
             if part is None:
@@ -111,6 +122,8 @@ class FeatureInput:
             array = np.ascontiguousarray(part)
             h.update(f"{array.dtype.str}{array.shape}".encode())
             h.update(array.tobytes())
+        if not self.depth_measured:
+            h.update(b"no-depth")
         return h.hexdigest()
 
 
@@ -126,6 +139,8 @@ class Standardizer:
         x = np.asarray(features, dtype=np.float64)
         if x.ndim != 2 or x.shape[0] < 2:
             raise FeatureError(f"need at least 2 feature rows to fit a standardiser, got shape {x.shape}")
+        if not np.isfinite(x).all():
+            raise FeatureError("features missing a stream (views without depth) cannot fit a standardiser")
         std = np.maximum(x.std(axis=0), min_std)
         return cls(mean=x.mean(axis=0).astype(np.float32), std=std.astype(np.float32))
 

@@ -46,6 +46,7 @@ def test_nested_layout_gives_crops_sessions_and_flat_normals(tmp_path: Path) -> 
     assert colour_only.color.shape == colour_only.normals.shape == (224, 224, 3)
     assert tuple(colour_only.normals[112, 112]) == (128, 128, 0)  # a flat surface facing the camera
     assert colour_only.extents is None and views.views[0].extents is not None  # depth: measured size
+    assert views.views[0].depth_measured and not colour_only.depth_measured  # flat normals: a stand-in
     assert abs(int(colour_only.color[112, 112, 1]) - 200) < 10  # the object fills the crop's centre
 
 
@@ -57,6 +58,7 @@ def test_coil_names_and_category_filter(tmp_path: Path) -> None:
     assert {f.category for f in files} == {"obj1", "obj2"}
     views = read_view_folder(tmp_path, categories=["obj2"])
     assert views.labels == ["obj2"] * 4 and views.sessions == ["1", "2", "3", "4"]  # by angle
+    assert not any(v.depth_measured for v in views.views)  # photographs: no depth, no normals stream
     with pytest.raises(ViewFolderError, match="no views of obj9"):
         read_view_folder(tmp_path, categories=["obj9"])
 

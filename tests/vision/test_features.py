@@ -393,6 +393,66 @@ def test_two_stream_extractor_streams_weights_and_identity() -> None:
         TwoStreamConfig(color_weight=1.5)
 
 
+def test_a_view_without_depth_has_no_normals_stream() -> None:
+    """A photograph's flat normals crop is a stand-in, not a measurement: lite0 gives it the colour
+    stream alone, at the norm of a two-stream feature; RGB-D views beside it are as before."""
+    from vision.efficientnet import LITE0_WIDTH
+
+    _lite0_or_skip()
+    ex = make_extractor("lite0", device="cpu", batch_size=4)
+    rgbd = views(3, size=224)
+    photos = [FeatureInput(v.color, v.normals, depth_measured=False) for v in rgbd]
+    other_crop = [FeatureInput(v.color, 255 - v.normals, depth_measured=False) for v in rgbd]
+    raw = ex.extract_raw(photos)
+    assert np.isnan(raw[:, LITE0_WIDTH:]).all() and np.isfinite(raw[:, :LITE0_WIDTH]).all()
+    out = ex(photos)
+    np.testing.assert_array_equal(out, ex(other_crop))  # the stand-in crop is never read
+    assert not out[:, LITE0_WIDTH:].any()
+    w = ex.config.color_weight
+    np.testing.assert_allclose(np.linalg.norm(out, axis=1), np.hypot(w, 1 - w), rtol=1e-5)
+    colour = raw[:, :LITE0_WIDTH] / np.linalg.norm(raw[:, :LITE0_WIDTH], axis=1, keepdims=True)
+    np.testing.assert_allclose(out[:, :LITE0_WIDTH] / np.hypot(w, 1 - w), colour, rtol=1e-4, atol=1e-6)
+    alone = ex(rgbd)
+    mixed = ex([rgbd[0], photos[1], rgbd[2]])
+    np.testing.assert_allclose(mixed[[0, 2]], alone[[0, 2]], rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(mixed[1], out[1], rtol=1e-4, atol=1e-5)
+    assert np.linalg.norm(alone[:, LITE0_WIDTH:], axis=1).min() > 0.29  # RGB-D keeps its normals
+
+
+def test_weigh_streams_gives_a_missing_normals_stream_no_weight() -> None:
+    from vision.efficientnet import weigh_streams
+
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(4, 10)).astype(np.float32)
+    x[1, 6:] = np.nan
+    out = weigh_streams(x, 6, 0.7)
+    c, n = x[:, :6], x[:, 6:]
+    expected = np.concatenate(
+        [
+            0.7 * c / np.linalg.norm(c, axis=1, keepdims=True),
+            0.3 * n / np.linalg.norm(n, axis=1, keepdims=True),
+        ],
+        axis=1,
+    )
+    np.testing.assert_allclose(out[[0, 2, 3]], expected[[0, 2, 3]], rtol=1e-6)
+    np.testing.assert_allclose(out[1, :6], np.hypot(0.7, 0.3) * c[1] / np.linalg.norm(c[1]), rtol=1e-6)
+    assert np.isfinite(out).all() and not out[1, 6:].any()
+    with pytest.raises(FeatureError, match="without depth"):
+        Standardizer.fit(x)
+
+
+def test_digest_marks_only_views_without_depth() -> None:
+    rng = np.random.default_rng(7)
+    view = FeatureInput(
+        rng.integers(0, 256, (16, 16, 3), dtype=np.uint8), rng.integers(0, 256, (16, 16, 3), dtype=np.uint8)
+    )
+    # the key every RGB-D view had before views without depth were told apart: its cache stays valid
+    assert view.digest() == "93eeb8e1e45edfdabe935f3da1def249b2329d5d3c85d46bac2edcf5604cb99f"
+    photo = FeatureInput(view.color, view.normals, depth_measured=False)
+    assert photo.digest() != view.digest()
+    assert FeatureInput.from_view(view).depth_measured and not FeatureInput.from_view(photo).depth_measured
+
+
 def test_background_extraction_gives_the_batch_features(small: ResNetExtractor) -> None:
     from concurrent.futures import ThreadPoolExecutor
 

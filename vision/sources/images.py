@@ -221,8 +221,9 @@ def read_view_folder(
 
     Each view becomes the pipeline's own 224x224 crops (vision.preprocess.make_view): with
     ``<view>.depth.png`` its normals come from the depth (the head camera's field of view assumed),
-    otherwise the object is taken as a flat surface facing the camera (a flat normals crop). The mask
-    is ``<view>.mask.png``, else the valid depth, else the pixels brighter than ``BACKGROUND_LEVEL``.
+    otherwise the object is taken as a flat surface facing the camera (a flat normals crop, marked
+    ``depth_measured=False``: the default extractor then uses the colour stream alone). The mask is
+    ``<view>.mask.png``, else the valid depth, else the pixels brighter than ``BACKGROUND_LEVEL``.
     ``categories`` keeps only those (an unknown name is an error: a typo should not evaluate nothing).
     """
     from vision.backbone import ViewSet
@@ -328,7 +329,7 @@ def load_object_view(file: ViewFile) -> FeatureInput:
     frame = RGBDFrame(color, depth, _view_intrinsics(w, h), frame_id=file.color.name)
     view = make_view(frame, mask, 0, PreprocessConfig())
     extents = object_extents(frame.points()[mask]) if file.depth else None
-    return FeatureInput(view.color, view.normals, view.mask, extents)
+    return FeatureInput(view.color, view.normals, view.mask, extents, depth_measured=file.depth is not None)
 
 
 def _view_image(path: Path) -> np.ndarray:
