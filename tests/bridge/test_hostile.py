@@ -3,7 +3,6 @@ typed error, no request can hold vision, a spoofed liveliness token is no outage
 
 from __future__ import annotations
 
-import contextlib
 import queue
 import threading
 from collections.abc import Iterator
@@ -37,7 +36,7 @@ class Robot:
     def say(self, text: str) -> None:
         self.client.put(self.key(protocol.SPEECH_IN), protocol.SpeechIn(text).encode())
 
-    def answer(self, timeout: float = 30.0) -> list[str]:
+    def answer(self, timeout: float = 60.0) -> list[str]:
         """The lines the robot says until the next answer to a question (or the time-out)."""
         lines = [self.said.get(timeout=timeout)]
         while "not working" in lines[-1] or "working again" in lines[-1]:
@@ -46,20 +45,31 @@ class Robot:
 
     def refusal(self, relative: str, payload: bytes, tries: int = 30) -> protocol.ErrorEvent:
         """The dialogue's error event for ``payload`` on ``relative``, sent again each second: the
-        dialogue keeps only the newest vision/objects, so a real frame may overtake a bad one."""
-        with contextlib.suppress(queue.Empty):  # the events of an earlier case's resent copies
-            while True:
-                self.errors.get(timeout=1.5)
+        dialogue keeps only the newest vision/objects, so a real frame may overtake a bad one.
+
+        The event is told by its message, the one the key's message class gives for this payload:
+        a resent copy of an earlier case, reported late on a busy machine, is not taken for it."""
+        message = _refusal_message(relative, payload)
+        others: list[protocol.ErrorEvent] = []
         for _ in range(tries):
             self.client.put(self.key(relative), payload)
             try:
                 while True:
                     event = self.errors.get(timeout=1.0)
-                    if event.key == relative and event.component == "dialogue":
+                    if event.key == relative and event.component == "dialogue" and event.message == message:
                         return event
+                    others.append(event)
             except queue.Empty:
                 continue
-        raise AssertionError(f"no error event for the bad {relative} message")
+        raise AssertionError(f"no error event {message!r} for the bad {relative} message; others: {others}")
+
+
+def _refusal_message(relative: str, payload: bytes) -> str:
+    try:
+        protocol.MESSAGES[relative][0].parse(payload)
+    except protocol.ProtocolError as error:
+        return str(error)
+    raise AssertionError(f"the bad {relative} message parses")
 
 
 @pytest.fixture(scope="module")

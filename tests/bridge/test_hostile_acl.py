@@ -8,6 +8,7 @@ liveliness tokens that are not its own: it is refused, and the components still 
 
 from __future__ import annotations
 
+import itertools
 import json
 import queue
 import socket
@@ -71,7 +72,7 @@ def network(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Network]:
     memory = MemoryNode(sessions["memory"], ROBOT, path=tmp / "memory.sqlite")
     memory.start()
     try:
-        assert wait_alive(sessions["dialogue"], ROBOT, "memory", timeout=20)
+        assert wait_alive(sessions["dialogue"], ROBOT, "memory", timeout=60)
         yield Network(sessions, memory)
     finally:
         memory.close()
@@ -118,16 +119,21 @@ def _heard(network: Network, speaker: str, text: str) -> list[str]:
         subscriber.undeclare()
 
 
+BARRIERS = itertools.count()
+
+
 def _barrier(network: Network, heard: queue.Queue[str]) -> list[str]:
-    """The lines heard until the io user's "barrier" line arrives."""
+    """The lines heard until the io user's barrier line arrives, resent each second until it does.
+    Each barrier is numbered, so a late copy of an earlier one cannot end this one."""
+    barrier = f"barrier {next(BARRIERS)}"
     lines: list[str] = []
-    while "barrier" not in lines:
-        network["io"].put(protocol.key(ROBOT, protocol.SPEECH_IN), protocol.SpeechIn("barrier").encode())
+    while barrier not in lines:
+        network["io"].put(protocol.key(ROBOT, protocol.SPEECH_IN), protocol.SpeechIn(barrier).encode())
         try:
             lines.append(heard.get(timeout=1.0))
         except queue.Empty:
             continue
-    return [line for line in lines if line != "barrier"]
+    return [line for line in lines if not line.startswith("barrier ")]
 
 
 def test_the_user_side_is_heard_and_a_stranger_is_not(network: Network) -> None:
@@ -139,11 +145,11 @@ def test_a_stranger_cannot_declare_a_components_liveliness(network: Network) -> 
     events: queue.Queue[tuple[str, bool]] = queue.Queue()
     watch = watch_alive(network["dialogue"], ROBOT, lambda component, up: events.put((component, up)))
     try:
-        assert events.get(timeout=10) == ("memory", True)  # the history: the real token
+        assert events.get(timeout=60) == ("memory", True)  # the history: the real token
         network["stranger"].liveliness().declare_token(protocol.alive_key(ROBOT, "nlu")).undeclare()
         network["stranger"].liveliness().declare_token(protocol.alive_key(ROBOT, "memory")).undeclare()
         barrier = network["io"].liveliness().declare_token(protocol.alive_key(ROBOT, "io"))
-        seen = [events.get(timeout=10)]
+        seen = [events.get(timeout=60)]
         barrier.undeclare()
         assert seen == [("io", True)]  # nothing of the stranger's came before the io token
     finally:

@@ -51,7 +51,7 @@ def features(seed: int, centre: float, n: int = 30, dim: int = 64) -> dict:
     return protocol.encode_array(centre + 0.05 * rng.standard_normal((n, dim)).astype(np.float32))
 
 
-def ask(session: zenoh.Session, relative: str, payload: dict, timeout: float = 20.0) -> dict:
+def ask(session: zenoh.Session, relative: str, payload: dict, timeout: float = 60.0) -> dict:
     return request(session, protocol.key(ROBOT, relative), payload, timeout)
 
 

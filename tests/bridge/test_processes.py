@@ -34,6 +34,7 @@ REPO = Path(__file__).resolve().parents[2]
 REAL_RASA = REPO / ".venv-rasa" / "bin" / "rasa"
 FAKE = REPO / "tests" / "nlu" / "fake_rasa.py"
 SHUTDOWN_S = 2.0  # the promise: SIGTERM ends the service within 2 s at any moment
+CHILDREN_GONE_S = 30.0  # an orphan lives on for good; a dying child on a loaded machine, a moment
 pytestmark = pytest.mark.slow
 
 
@@ -116,13 +117,13 @@ def _sigterm_ends_it(service: subprocess.Popen[bytes], state: Path) -> None:
     except subprocess.TimeoutExpired:
         service.kill()
         raise AssertionError(f"the service was still running {SHUTDOWN_S} s after SIGTERM") from None
-    _wait_for("no child left", lambda: not _processes_under(state), 5.0)
+    _wait_for("no child left", lambda: not _processes_under(state), CHILDREN_GONE_S)
 
 
 def _kill_9_leaves_no_child(service: subprocess.Popen[bytes], state: Path) -> None:
     service.kill()
     service.wait()
-    _wait_for("no orphan left", lambda: not _processes_under(state), 5.0)
+    _wait_for("no orphan left", lambda: not _processes_under(state), CHILDREN_GONE_S)
 
 
 def test_kill_9_leaves_no_stand_in_rasa_server(state: Path, fake_rasa: Path) -> None:

@@ -134,7 +134,7 @@ def test_camera_shows_a_scene_for_n_frames_then_the_next(tmp_path: Path) -> None
         camera = CameraNode(server, ROBOT, scene=table, rate_hz=200.0)
         camera.start()
         try:
-            assert wait_alive(client, ROBOT, "camera", 10)
+            assert wait_alive(client, ROBOT, "camera", 60)
             client.declare_subscriber(
                 protocol.key(ROBOT, protocol.CAMERA_RGBD),
                 lambda s: seen.append(int(protocol.parse_frame(s.payload.to_bytes()).color[0, 0, 0])),
@@ -145,7 +145,10 @@ def test_camera_shows_a_scene_for_n_frames_then_the_next(tmp_path: Path) -> None
                 {"scene": shown, "frames": 3, "then": table},
                 10,
             )
-            time.sleep(0.5)
+            deadline = time.monotonic() + 60  # until the table is back after the 3 frames, however slowly
+            while not _table_after_showing(seen):
+                assert time.monotonic() < deadline, f"frames seen: {seen}"
+                time.sleep(0.05)
             with pytest.raises(RemoteError, match="frames"):
                 request(client, protocol.key(ROBOT, protocol.CAMERA_SCENE), {"scene": shown, "frames": 0}, 10)
         finally:
@@ -153,6 +156,11 @@ def test_camera_shows_a_scene_for_n_frames_then_the_next(tmp_path: Path) -> None
     start = seen.index(200)
     assert seen[start : start + 3] == [200, 201, 200]
     assert set(seen[start + 3 :]) == {10}  # then what "then" names (by default the bare table)
+
+
+def _table_after_showing(seen: list[int]) -> bool:
+    """Whether a frame of the table (shade 10) has come after the shown object's (200, 201)."""
+    return 200 in seen and 10 in seen[seen.index(200) :]
 
 
 # --- the demo's report ------------------------------------------------------------------------------

@@ -196,7 +196,7 @@ def test_client_with_ca_and_credentials_exchanges_messages(
 ) -> None:
     config = _client_config(tmp_path, tls_endpoint, ca=pki.ca, user=USER, password=PASSWORD)
     with zenoh.open(config) as session:
-        assert _echo_round_trip(session, timeout=10) == "You said: This is a mug"
+        assert _echo_round_trip(session, timeout=60) == "You said: This is a mug"
 
 
 @pytest.mark.slow  # the echo node runs in a subprocess
@@ -280,8 +280,8 @@ def test_nodes_reach_each_other_through_a_tls_router(pki: Pki, tmp_path: Path) -
         )
         config = _client_config(tmp_path, endpoint, ca=pki.ca, user=USER, password=PASSWORD)
         with zenoh.open(config) as session:
-            assert wait_alive(session, ROBOT, "echo", timeout=20), "the echo node never joined via the router"
-            assert _echo_round_trip(session, timeout=10) == "You said: This is a mug"
+            assert wait_alive(session, ROBOT, "echo", timeout=90), "the echo node never joined via the router"
+            assert _echo_round_trip(session, timeout=60) == "You said: This is a mug"
     finally:
         stopped = [_stop(proc) for proc in (node, router) if proc is not None]  # stop all, then check
     for returncode, err in stopped:

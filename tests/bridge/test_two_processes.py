@@ -30,6 +30,7 @@ from vision.recording import SessionReader
 pytestmark = pytest.mark.slow  # the nodes run in subprocesses
 ROBOT = "testbot"
 EXIT_TIMEOUT_S = 60.0  # a loaded machine takes seconds to unwind Zenoh and Python; a hung service, forever
+ANSWER_S = 60.0  # the echo answers in milliseconds; this is how long a loaded machine may take
 
 
 def _stop(proc: subprocess.Popen[bytes], log: IO[bytes], sig: int = signal.SIGTERM) -> str:
@@ -95,15 +96,15 @@ def test_echo_across_processes_survives_malformed_payload(echo_process: str) -> 
         speech_in = protocol.key(ROBOT, protocol.SPEECH_IN)
 
         session.put(speech_in, b"{not json")
-        error = errors.get(timeout=10)
+        error = errors.get(timeout=ANSWER_S)
         assert error["component"] == "echo" and error["error"]["code"] == "malformed"
 
         session.put(speech_in, protocol.dumps({"text": 42}))
-        assert errors.get(timeout=10)["error"]["code"] == "malformed"
+        assert errors.get(timeout=ANSWER_S)["error"]["code"] == "malformed"
 
         said = protocol.SpeechIn(text="What is this?", stamp=time.time())
         session.put(speech_in, protocol.dumps(said.to_json()))
-        assert heard.get(timeout=10)["text"] == "You said: What is this?"
+        assert heard.get(timeout=ANSWER_S)["text"] == "You said: What is this?"
         assert heard.empty() and errors.empty()
 
 
