@@ -216,7 +216,11 @@ class _Said:
 class ScriptedRobot:
     """One script's robot (the checker's ScriptRobot): the service's nodes, taught the script's
     ``knowledge:`` and showing its ``camera:``, and a dialogue node — the one a deployment runs — with
-    the script's settings, a clock a ``wait:`` moves and a fresh manager."""
+    the script's settings, a clock a ``wait:`` moves and a fresh manager.
+
+    It adapts the node to the checker's protocol: ``hear`` and ``advance`` are the node's own, passed
+    on; the node cannot be the ScriptRobot itself, since its ``said`` counts lines where the checker's
+    is the transcript, and ``show``/``known`` go through the service."""
 
     def __init__(
         self,
