@@ -149,13 +149,14 @@ def learn_episodes(count: int) -> dict[str, Any]:
     import tempfile
     from pathlib import Path
 
-    from bridge.demo import Showing, Step, run_demo
+    from bridge.demo import Step, run_demo
     from bridge.service import ServiceConfig
     from bridge.world import RobotService
     from nlu import NLUConfig
+    from vision.sources.spec import SyntheticSpec
 
     categories = ["mug", "banana", "shampoo", "bowl", "apple", "sponge"][:count]
-    plan = [Step(Showing(c), f"This is a {c.replace('_', ' ')}.") for c in categories]
+    plan = [Step(SyntheticSpec(c), f"This is a {c.replace('_', ' ')}.") for c in categories]
     with tempfile.TemporaryDirectory() as tmp:
         config = ServiceConfig(memory=Path(tmp) / "memory.sqlite", nlu=NLUConfig(backend="builtin"))
         service = RobotService(config, paced=False)  # a live camera at 15 Hz, as on the robot
