@@ -7,7 +7,8 @@ conversation, once by the grammar recogniser alone (before) and once by the open
 
 * in-grammar word accuracy on the teaching utterances (bridge.speech.evaluation);
 * the share of **new** object names (none of them in the NLU data or the synthetic scene) whose
-  transcript contains the name — what teaching a new object by voice needs;
+  transcript contains the name — what teaching a new object by voice needs — overall and in its
+  development and held-out halves (``held_out``);
 * latency from the end of speech to the transcript: the audio the VAD still waits for after the
   speech ended (its window and margin) plus the recognition time, wall and CPU.
 """
@@ -111,6 +112,13 @@ def name_utterances(names: Sequence[str] = NEW_OBJECT_NAMES) -> list[tuple[str, 
     return out
 
 
+def held_out(index: int) -> bool:
+    """Whether the ``index``-th new name is in the held-out half: blocks of four names (one of each
+    carrier and voice) alternate, development first. Fixed before any error was looked at; anything
+    tuned on this bench is tuned on the development half only."""
+    return (index // len(VOICES)) % 2 == 1
+
+
 def name_right(transcript: str, name: str) -> bool:
     """Whether the transcript contains the name, blind to word breaks ("paint brush" = "paintbrush")."""
     return _letters(name) in _letters(transcript)
@@ -135,6 +143,8 @@ def measure(recognizer: Recognizer, details: bool = False) -> dict[str, Any]:
         "in_grammar_utterances": len(grammar_heard),
         "new_names_right": round(sum(right) / len(right), 3),
         "new_names": len(right),
+        "new_names_right_development": _share([r for i, r in enumerate(right) if not held_out(i)]),
+        "new_names_right_held_out": _share([r for i, r in enumerate(right) if held_out(i)]),
         "latency_s": _quantiles([h.latency_s for h in every]),
         "cpu_s": _quantiles([h.cpu_s for h in every]),
         "engines": _count(h.transcript.engine for h in every),
@@ -154,6 +164,10 @@ def _hear_all(recognizer: Recognizer, workdir: Path, items: Sequence[tuple[str, 
         wav = synthesise_utterance(text, workdir / f"{n}.wav", voice, seed=n)
         yield hear(recognizer, wav, text)
         wav.unlink()
+
+
+def _share(right: Sequence[bool]) -> str:
+    return f"{sum(right)}/{len(right)}"
 
 
 def _quantiles(values: Sequence[float]) -> dict[str, float]:
