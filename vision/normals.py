@@ -19,11 +19,20 @@ FloatArray = npt.NDArray[np.float32]
 def surface_normals(points: FloatArray, smooth: int = 5, step: int = 2) -> FloatArray:
     """Unit normals (H, W, 3) of an organised cloud (H, W, 3); NaN where they cannot be computed.
 
+    An (H, W, 3) view of :func:`normal_planes`' (3, H, W) planes.
+    """
+    return np.moveaxis(normal_planes(points, smooth, step), 0, -1)
+
+
+def normal_planes(points: FloatArray, smooth: int = 5, step: int = 2) -> FloatArray:
+    """The normals of :func:`surface_normals` as contiguous (3, H, W) planes, the layout they are computed in
+    (callers that work per coordinate, as the segmenter's crease test, skip a transposing copy).
+
     Worked on contiguous (3, H, W) planes and, past the smoothing, only on the interior that has both
     central differences: the same floats as the plain (H, W, 3) formulation, a few times faster.
     """
     h, w = points.shape[:2]
-    normals = np.full((h, w, 3), np.nan, np.float32)
+    normals = np.full((3, h, w), np.nan, np.float32)
     planes = np.array(np.moveaxis(points, -1, 0), dtype=np.float32, order="C")  # a copy: zeroed below
     valid = np.isfinite(planes).all(axis=0)
     weight = uniform_filter(valid.astype(np.float32), smooth, mode="nearest")
@@ -47,7 +56,7 @@ def surface_normals(points: FloatArray, smooth: int = 5, step: int = 2) -> Float
         # Orient towards the camera: a visible surface faces the ray's origin.
         flip = n[0] * inner[0] + n[1] * inner[1] + n[2] * inner[2] > 0
     np.negative(n, out=n, where=flip)
-    normals[step:-step, step:-step] = np.moveaxis(n, 0, -1)
+    normals[:, step:-step, step:-step] = n
     return normals
 
 
@@ -55,4 +64,4 @@ def normals_image(points: FloatArray, smooth: int = 5, step: int = 2) -> npt.NDA
     """The normals as an RGB image: (n + 1) / 2 · 255; pixels without a normal get mid-grey."""
     normals = surface_normals(points, smooth, step)
     image = np.nan_to_num((normals + 1.0) * 127.5, nan=128.0)
-    return np.clip(np.rint(image), 0, 255).astype(np.uint8)
+    return np.ascontiguousarray(np.clip(np.rint(image), 0, 255).astype(np.uint8))

@@ -150,10 +150,15 @@ class VisionPipeline:
                 mask = mask_from_points(frame, state.points, coeffs, self.config.preprocess, state.colors)
             # What the matched cluster has beyond the object (a hand holding it) is reported on its own.
             rest = cand.mask & ~mask if cand is not None and not state.clean else None
-            attached = rest is not None and int(rest.sum()) >= self.config.preprocess.min_mask_pixels
+            attached = (
+                rest is not None and int(np.count_nonzero(rest)) >= self.config.preprocess.min_mask_pixels
+            )
             flags = self._flags(frame, cand, state, mask, attached)
+            box = cand.bbox if cand is not None and mask is cand.mask else None
             reports.append(
-                self._report(state.track_id, state.status.value, mask, state.position, flags, state.moving)
+                self._report(
+                    state.track_id, state.status.value, mask, state.position, flags, state.moving, box
+                )
             )
             if cand is None:
                 continue
@@ -163,7 +168,10 @@ class VisionPipeline:
                 reports.append(self._report(None, "untracked", rest, cand.centroid, hand))
         for i, cand in enumerate(candidates):
             if i not in used:
-                reports.append(self._report(None, "untracked", cand.mask, cand.centroid, set(cand.flags)))
+                report = self._report(
+                    None, "untracked", cand.mask, cand.centroid, set(cand.flags), bbox=cand.bbox
+                )
+                reports.append(report)
         return reports
 
     def _flags(
@@ -189,10 +197,20 @@ class VisionPipeline:
         centroid: tuple[float, float, float],
         flags: set[Flag],
         moving: bool = False,
+        bbox: tuple[int, int, int, int] | None = None,
     ) -> ObjectReport:
-        bbox = _bbox(mask) if mask.any() else (0, 0, 0, 0)
+        """``bbox``: the mask's bbox when known (a candidate's), which spares two passes over the frame."""
+        if bbox is None:
+            bbox = _bbox(mask) if mask.any() else (0, 0, 0, 0)
         return ObjectReport(
-            track_id, status, bbox, centroid, int(mask.sum()), sorted(f.value for f in flags), mask, moving
+            track_id,
+            status,
+            bbox,
+            centroid,
+            int(np.count_nonzero(mask)),
+            sorted(f.value for f in flags),
+            mask,
+            moving,
         )
 
     def _view(

@@ -213,7 +213,7 @@ class ViewGate:
 
     def judge(self, track_id: int, mask: BoolArray, visible: float, partial: bool) -> tuple[bool, str]:
         cfg = self.config
-        area = int(mask.sum())
+        area = int(np.count_nonzero(mask))
         extents = principal_extents(mask)
         previous, self._previous = self._previous, (track_id, extents, area)
         if area < cfg.min_mask_pixels:

@@ -38,7 +38,7 @@ from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from vision.depth_noise import KINECT
 from vision.frame import RGBDFrame
-from vision.normals import surface_normals
+from vision.normals import normal_planes
 
 log = logging.getLogger(__name__)
 
@@ -147,7 +147,7 @@ class Candidate:
 
     @property
     def point_count(self) -> int:
-        return int(self.mask.sum())
+        return int(np.count_nonzero(self.mask))
 
 
 @dataclass
@@ -347,10 +347,18 @@ def _refine_plane(pts: FloatArray, normal: npt.NDArray[np.float64]) -> tuple[Flo
 def _plane_basis(normal: FloatArray) -> FloatArray:
     """Two orthonormal in-plane axes (rows) for 2-D plane coordinates."""
     helper = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
-    e1 = np.cross(normal, helper)
+    e1 = _cross(normal, helper)
     e1 /= np.linalg.norm(e1)
-    e2 = np.cross(normal, e1)
+    e2 = _cross(normal, e1)
     return np.stack([e1, e2]).astype(np.float32)
+
+
+def _cross(a: npt.NDArray[np.floating], b: npt.NDArray[np.floating]) -> npt.NDArray[np.float64]:
+    """``np.cross`` of two 3-vectors in doubles (the same products and differences), without its
+    per-call overhead of ~50 us, which three calls a frame made noticeable."""
+    a0, a1, a2 = (float(x) for x in a)
+    b0, b1, b2 = (float(x) for x in b)
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _hull_points(hull: ConvexHull, basis: FloatArray, normal: FloatArray, offset: float) -> FloatArray:
@@ -394,23 +402,19 @@ def _clusters(
     if not inside.any():
         return []
     labels = euclidean_clusters(pts, config.cluster_tolerance)
-    keep = [lab for lab in range(labels.max() + 1) if (inside & (labels == lab)).any()]
+    height = pts @ normal + np.float32(offset)
+    members = [labels == lab for lab in range(labels.max() + 1)]
+    keep = [m for m in members if (inside & m).any()]
+    keep = [m for m in keep if _tall_enough(pts[inside & m], height[inside & m], config)]
     if not keep:
         return []
-    height = pts @ normal + np.float32(offset)
-    keep = [
-        lab
-        for lab in keep
-        if _tall_enough(pts[inside & (labels == lab)], height[inside & (labels == lab)], config)
-    ]
-    masks = _pixel_masks(scene, [pts[inside & (labels == lab)] for lab in keep], normal, offset, config)
+    masks = _pixel_masks(scene, [pts[inside & m] for m in keep], normal, offset, config)
     h, w = scene.frame.shape
     roi_lo, roi_hi = np.asarray(config.roi_min), np.asarray(config.roi_max)
     candidates = []
-    for lab, mask in zip(keep, masks, strict=False):
-        members = labels == lab
-        own, out = members & inside, members & ~inside
-        if not mask.any():
+    for member, (mask, bbox) in zip(keep, masks, strict=True):
+        own, out = member & inside, member & ~inside
+        if bbox is None:
             continue
         flags: set[Flag] = set()
         n = int(own.sum())
@@ -420,7 +424,6 @@ def _clusters(
             flags.add(Flag.TOO_LARGE)
         if int(out.sum()) >= config.reach_min_points:
             flags.add(Flag.REACHES_OUTSIDE)
-        bbox = _bbox(mask)
         b = config.border_px
         near_roi = np.any(pts[own] <= roi_lo + config.voxel_size) or np.any(
             pts[own] >= roi_hi - config.voxel_size
@@ -499,12 +502,16 @@ def _touch_behind(p: Candidate, q: Candidate, depth: FloatArray, config: Segment
     pm, qm = p.mask[window], q.mask[window]
     if not pm.any() or not qm.any():
         return False
-    near_q = ndimage.binary_dilation(qm, iterations=g) & pm
-    near_p = ndimage.binary_dilation(pm, iterations=g) & qm
+    near_q = _dilate_cross(qm, g) & pm
+    near_p = _dilate_cross(pm, g) & qm
     if near_q.sum() < 5 or near_p.sum() < 5:
         return False
     z = depth[window]
-    return bool(np.nanmedian(z[near_q]) - np.nanmedian(z[near_p]) > config.depth_jump / 2)
+    zq, zp = z[near_q], z[near_p]
+    zq, zp = zq[~np.isnan(zq)], zp[~np.isnan(zp)]  # np.nanmedian's answer, a tenth of its overhead
+    if len(zq) == 0 or len(zp) == 0:
+        return False
+    return bool(np.median(zq) - np.median(zp) > config.depth_jump / 2)
 
 
 def _merge(a: Candidate, b: Candidate) -> Candidate:
@@ -652,8 +659,11 @@ def _rejoin(
 def _boundaries(
     grid: npt.NDArray[np.int64], pts: FloatArray, inside: BoolArray
 ) -> dict[tuple[int, int], tuple[int, float]]:
-    """Per ordered pair of touching parts (a, b): boundary length and mean depth of a minus that of b."""
-    out: dict[tuple[int, int], list[float]] = {}
+    """Per ordered pair of touching parts (a, b): boundary length and mean depth of a minus that of b.
+
+    Each boundary edge adds its depth step to (a, b) and its negation to (b, a); the sums are
+    accumulated in edge order (``np.bincount``, in doubles), as a loop over the edges would add them."""
+    firsts, seconds, steps = [], [], []
     for axis in (0, 1):
         a = [slice(None), slice(None)]
         b = [slice(None), slice(None)]
@@ -661,12 +671,18 @@ def _boundaries(
         la, lb = grid[tuple(a)], grid[tuple(b)]
         za, zb = pts[tuple(a)][..., 2], pts[tuple(b)][..., 2]
         both = (la != lb) & inside[tuple(a)] & inside[tuple(b)]
-        for p, q, dz in zip(la[both].tolist(), lb[both].tolist(), (za - zb)[both].tolist(), strict=True):
-            for key, d in (((p, q), dz), ((q, p), -dz)):
-                entry = out.setdefault(key, [0.0, 0.0])
-                entry[0] += 1.0
-                entry[1] += d
-    return {k: (int(n), total / n) for k, (n, total) in out.items()}
+        p, q, dz = la[both], lb[both], (za - zb)[both].astype(np.float64)
+        firsts.append(np.stack([p, q], -1).ravel())  # edge i gives (p, q, dz) then (q, p, -dz)
+        seconds.append(np.stack([q, p], -1).ravel())
+        steps.append(np.stack([dz, -dz], -1).ravel())
+    first, second, step = np.concatenate(firsts), np.concatenate(seconds), np.concatenate(steps)
+    if len(first) == 0:
+        return {}
+    keys, index = np.unique(first * (int(grid.max()) + 1) + second, return_inverse=True)
+    counts = np.bincount(index).tolist()
+    totals = np.bincount(index, weights=step).tolist()
+    pairs = np.stack(np.divmod(keys, int(grid.max()) + 1), -1).tolist()
+    return {(p, q): (n, total / n) for (p, q), n, total in zip(pairs, counts, totals, strict=True)}
 
 
 def _absorber(
@@ -738,25 +754,31 @@ def _over_footprint(centre: FloatArray, footprint: FloatArray) -> bool:
 
 
 def _cut_pixels(pts: FloatArray, inside: BoolArray, config: SegmentConfig) -> BoolArray:
-    """Pixels with at least one cut edge to a 4-neighbour (depth jump or concave crease)."""
-    normals = surface_normals(pts, config.split_smooth, 1)
+    """Pixels with at least one cut edge to a 4-neighbour (depth jump or concave crease).
+
+    Worked on (3, H, W) coordinate planes (the normals' own layout), sums of the coordinates written
+    out in the order ``np.sum(..., axis=-1)`` adds them: the same edges, a third of the cost."""
+    normals = normal_planes(pts, config.split_smooth, 1)
+    planes = np.ascontiguousarray(np.moveaxis(pts, -1, 0))
     cut = np.zeros(inside.shape, bool)
     crease = np.zeros(inside.shape, bool)
-    for axis in (0, 1):
-        a = [slice(None), slice(None)]
-        b = [slice(None), slice(None)]
+    for axis in (1, 2):
+        a = [slice(None), slice(None), slice(None)]
+        b = [slice(None), slice(None), slice(None)]
         a[axis], b[axis] = slice(None, -1), slice(1, None)
-        pa, pb, na, nb = pts[tuple(a)], pts[tuple(b)], normals[tuple(a)], normals[tuple(b)]
+        pa, pb, na, nb = planes[tuple(a)], planes[tuple(b)], normals[tuple(a)], normals[tuple(b)]
         diff = pa - pb
-        dist = np.linalg.norm(diff, axis=-1)
-        z = np.fmin(pa[..., 2], pb[..., 2])
-        both = inside[tuple(a)] & inside[tuple(b)]
+        turn = na - nb
+        dist = np.sqrt(diff[0] * diff[0] + diff[1] * diff[1] + diff[2] * diff[2])
+        z = np.fmin(pa[2], pb[2])
+        both = inside[tuple(a[1:])] & inside[tuple(b[1:])]
         with np.errstate(invalid="ignore", divide="ignore"):
             jump = (dist > config.depth_jump + config.depth_jump_z * z * z) & both
-            concave = (np.sum((na - nb) * diff, axis=-1) / dist < -config.concavity) & both
+            bend = turn[0] * diff[0] + turn[1] * diff[1] + turn[2] * diff[2]
+            concave = (bend / dist < -config.concavity) & both
         for target, edge in ((cut, jump), (crease, concave)):
-            target[tuple(a)] |= edge
-            target[tuple(b)] |= edge
+            target[tuple(a[1:])] |= edge
+            target[tuple(b[1:])] |= edge
     if config.cut_dilate:
         # A crease fades where it meets the object's outline: a gap of a pixel or two in its line lets
         # two objects flow into one component (a box lying on a box, learn19/25 of mOSD).
@@ -792,13 +814,14 @@ def _parts(
     window = (slice(y0, cand.bbox[3]), slice(x0, cand.bbox[2]))
 
     def piece_masks(mask: BoolArray) -> tuple[BoolArray, ...]:
-        ids = np.unique(local_pieces[mask[window]])
+        inner = mask[window]
+        ids = np.unique(local_pieces[inner])
         if len(ids) < 2:
             return ()
         out = []
         for piece in ids:
             part = np.zeros_like(mask)
-            part[window] = mask[window] & (local_pieces == piece)
+            part[window] = inner & (local_pieces == piece)
             out.append(part)
         return tuple(out)
 
@@ -807,20 +830,21 @@ def _parts(
     voxel_part, out_part = part_of(cand.points), part_of(cand.outside_points)
     h, w = frame.shape
     out = []
+    cand_window = cand.mask[window]
     for label in parts:
-        mask = np.zeros_like(cand.mask)
-        mask[y0 : cand.bbox[3], x0 : cand.bbox[2]] = cand.mask[y0 : cand.bbox[3], x0 : cand.bbox[2]] & (
-            local == label
-        )
+        part_window = cand_window & (local == label)
         own = voxel_part == label
-        if not mask.any() or not own.any():
+        if not part_window.any() or not own.any():
             continue
+        mask = np.zeros_like(cand.mask)
+        mask[window] = part_window
         flags = set(cand.flags) - {Flag.TOUCHES_BORDER, Flag.REACHES_OUTSIDE, Flag.TOO_SMALL}
         if int(own.sum()) < config.min_cluster_size:
             flags.add(Flag.TOO_SMALL)
         if int((out_part == label).sum()) >= config.reach_min_points:
             flags.add(Flag.REACHES_OUTSIDE)
-        bbox = _bbox(mask)
+        px0, py0, px1, py1 = _bbox(part_window)
+        bbox = (px0 + x0, py0 + y0, px1 + x0, py1 + y0)
         b = config.border_px
         if Flag.TOUCHES_BORDER in cand.flags and (
             bbox[0] <= b or bbox[1] <= b or bbox[2] >= w - b or bbox[3] >= h - b
@@ -861,24 +885,28 @@ def _pixel_masks(
     normal: FloatArray,
     offset: float,
     config: SegmentConfig,
-) -> list[BoolArray]:
-    """Full-resolution masks: a pixel above the table joins a cluster when its point is near a cluster voxel.
+) -> list[tuple[BoolArray, tuple[int, int, int, int] | None]]:
+    """Full-resolution masks and their bboxes: a pixel above the table joins a cluster when its point is
+    near a cluster voxel.
 
-    Each cluster only looks at the pixels of its own projected bbox, so the cost follows object size.
+    Each cluster only looks at the pixels of its own projected bbox, so the cost follows object size, and
+    its mask is cleaned there too (no pass over the whole frame per cluster).
     Clusters are at least ``cluster_tolerance`` apart, so a pixel near two of them is rare: the first wins.
     """
     h, w = scene.frame.shape
     owner = np.full((h, w), -1, np.int32)
     reach = config.voxel_size + config.mask_radius  # voxel centroids sit inside the true extent
+    n = normal.astype(np.float32)
+    boxes: list[tuple[int, int, int, int] | None] = []
     for i, pts in enumerate(clusters):
         margin = int(np.ceil(scene.frame.intrinsics.fx * reach / max(float(pts[:, 2].min()), 0.05)))
         box = pixel_box(scene.frame, pts, margin=margin)
+        boxes.append(box)
         if box is None:
             continue
         x0, y0, x1, y1 = box
         z, u, v, ok = scene.rays(box)
         # Height above the table without building the window's points: n.(u z, v z, z) + d.
-        n = normal.astype(np.float32)
         height = z * (n[0] * u[None, :] + n[1] * v[:, None] + n[2]) + np.float32(offset)
         local = owner[y0:y1, x0:x1]
         with np.errstate(invalid="ignore"):
@@ -886,23 +914,42 @@ def _pixel_masks(
             on &= height >= noise_floor(z, config.mask_min_height, 2.0, config)
         rows, cols = np.nonzero(on)
         zs = z[rows, cols]
-        near = NearGrid(pts, config.mask_radius).contains(np.stack([u[cols] * zs, v[rows] * zs, zs], -1))
+        near = NearGrid(pts, config.mask_radius).contains_xyz(u[cols] * zs, v[rows] * zs, zs)
         local[rows[near], cols[near]] = i
-    return [clean_mask(owner == i, config.morphology) for i in range(len(clusters))]
+    out: list[tuple[BoolArray, tuple[int, int, int, int] | None]] = []
+    for i, box in enumerate(boxes):
+        mask = np.zeros((h, w), bool)
+        if box is not None:
+            x0, y0, x1, y1 = box
+            mask[y0:y1, x0:x1] = owner[y0:y1, x0:x1] == i
+        out.append(clean_mask_in(mask, config.morphology, box))
+    return out
 
 
 def clean_mask(mask: BoolArray, radius: int) -> BoolArray:
     """Close small gaps (missing depth, voxel sampling), fill holes, drop islands < 10 % of the largest."""
-    if not mask.any():
-        return mask
-    box = _bbox(mask)
+    return clean_mask_in(mask, radius)[0]
+
+
+def clean_mask_in(
+    mask: BoolArray, radius: int, within: tuple[int, int, int, int] | None = None
+) -> tuple[BoolArray, tuple[int, int, int, int] | None]:
+    """:func:`clean_mask` and the cleaned mask's bbox (None when empty). ``within`` (x0, y0, x1, y1) is a
+    box the caller knows holds all of the mask: the bbox is then found there, not over the whole frame."""
+    wx0, wy0, wx1, wy1 = within if within is not None else (0, 0, mask.shape[1], mask.shape[0])
+    region = mask[wy0:wy1, wx0:wx1]
+    if not region.any():
+        return mask, None
+    bx0, by0, bx1, by1 = _bbox(region)
+    box = (bx0 + wx0, by0 + wy0, bx1 + wx0, by1 + wy0)
     pad = radius + 1
     x0, y0 = max(0, box[0] - pad), max(0, box[1] - pad)
     x1, y1 = min(mask.shape[1], box[2] + pad), min(mask.shape[0], box[3] + pad)
     local = mask[y0:y1, x0:x1]
     if radius > 0:
-        disk = ndimage.generate_binary_structure(2, 1)
-        local = ndimage.binary_closing(np.pad(local, pad), disk, iterations=radius)[pad:-pad, pad:-pad]
+        padded = np.zeros((local.shape[0] + 2 * pad, local.shape[1] + 2 * pad), bool)
+        padded[pad:-pad, pad:-pad] = local
+        local = _close_cross(padded, radius)[pad:-pad, pad:-pad]
     local = _fill_holes(local)
     labels, n = ndimage.label(local)
     if n > 1:
@@ -910,6 +957,37 @@ def clean_mask(mask: BoolArray, radius: int) -> BoolArray:
         local = np.isin(labels, np.nonzero(sizes >= 0.1 * sizes.max())[0] + 1)
     out = np.zeros_like(mask)
     out[y0:y1, x0:x1] = local
+    lx0, ly0, lx1, ly1 = _bbox(local)
+    return out, (lx0 + x0, ly0 + y0, lx1 + x0, ly1 + y0)
+
+
+def _dilate_cross(mask: BoolArray, iterations: int) -> BoolArray:
+    """``ndimage.binary_dilation(mask, iterations=iterations)`` (4-connected cross, outside = False) by
+    shifted ORs: the same pixels at a fraction of scipy's cost on object-sized windows."""
+    out = mask
+    for _ in range(iterations):
+        grown = out.copy()
+        grown[1:] |= out[:-1]
+        grown[:-1] |= out[1:]
+        grown[:, 1:] |= out[:, :-1]
+        grown[:, :-1] |= out[:, 1:]
+        out = grown
+    return out
+
+
+def _close_cross(mask: BoolArray, iterations: int) -> BoolArray:
+    """``ndimage.binary_closing(mask, generate_binary_structure(2, 1), iterations)`` (outside = False),
+    by shifted ORs and ANDs: on object-sized windows a tenth of scipy's cost, the same pixels."""
+    out = _dilate_cross(mask, iterations)
+    for _ in range(iterations):
+        shrunk = out.copy()
+        shrunk[1:] &= out[:-1]
+        shrunk[:-1] &= out[1:]
+        shrunk[:, 1:] &= out[:, :-1]
+        shrunk[:, :-1] &= out[:, 1:]
+        shrunk[0] = shrunk[-1] = False
+        shrunk[:, 0] = shrunk[:, -1] = False
+        out = shrunk
     return out
 
 
@@ -954,10 +1032,19 @@ class NearGrid:
         self.grid[(flat[:, None] + (_ball(r) @ self.strides)[None]).ravel()] = True
 
     def contains(self, query: FloatArray) -> BoolArray:
-        idx = np.floor((query - self.origin) / self.cell).astype(np.int64)
-        inside = np.all((idx >= 0) & (idx < self.shape), axis=1)
-        out = np.zeros(len(query), bool)
-        out[inside] = self.grid[idx[inside] @ self.strides]
+        return self.contains_xyz(query[:, 0], query[:, 1], query[:, 2])
+
+    def contains_xyz(self, x: FloatArray, y: FloatArray, z: FloatArray) -> BoolArray:
+        """:meth:`contains` of the points (x, y, z), one coordinate array each (no (N, 3) array built)."""
+        flat = np.zeros(len(x), np.int64)
+        inside = np.ones(len(x), bool)
+        for coord, origin, size, stride in zip((x, y, z), self.origin, self.shape, self.strides, strict=True):
+            idx = np.floor((coord - origin) / self.cell).astype(np.int64)
+            inside &= (idx >= 0) & (idx < size)
+            idx *= stride
+            flat += idx
+        out = np.zeros(len(x), bool)
+        out[inside] = self.grid[flat[inside]]
         return out
 
 

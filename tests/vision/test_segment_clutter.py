@@ -10,7 +10,16 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from vision.scoring import ground_truth, predicted_labels, score_scene
-from vision.segment import NearGrid, _fill_holes, _within_wall, segment
+from vision.segment import (
+    NearGrid,
+    _boundaries,
+    _close_cross,
+    _dilate_cross,
+    _fill_holes,
+    _within_wall,
+    clean_mask_in,
+    segment,
+)
 
 MOSD = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mosd"
 
@@ -63,6 +72,55 @@ def test_fill_holes_matches_scipy() -> None:
     for i in range(100):
         mask = rng.random((int(rng.integers(1, 30)), int(rng.integers(1, 30)))) < (0.3 + 0.4 * (i % 2))
         assert np.array_equal(_fill_holes(mask), ndimage.binary_fill_holes(mask))
+
+
+def test_shifted_morphology_matches_scipy() -> None:
+    rng = np.random.default_rng(2)
+    cross = ndimage.generate_binary_structure(2, 1)
+    for i in range(200):
+        mask = rng.random((int(rng.integers(1, 40)), int(rng.integers(1, 40)))) < (0.2 + 0.6 * (i % 3) / 2)
+        n = int(rng.integers(1, 4))
+        assert np.array_equal(_dilate_cross(mask, n), ndimage.binary_dilation(mask, cross, iterations=n))
+        assert np.array_equal(_close_cross(mask, n), ndimage.binary_closing(mask, cross, iterations=n))
+
+
+def test_clean_mask_in_a_window_gives_the_whole_frame_answer_and_its_bbox() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        frame = np.zeros((60, 80), bool)
+        x0, y0 = int(rng.integers(0, 50)), int(rng.integers(0, 30))
+        frame[y0 : y0 + 25, x0 : x0 + 25] = rng.random((25, 25))[: 60 - y0, : 80 - x0] < 0.7
+        window = (x0, y0, min(80, x0 + 25), min(60, y0 + 25))
+        whole, whole_box = clean_mask_in(frame, 2)
+        local, local_box = clean_mask_in(frame, 2, window)
+        assert np.array_equal(whole, local) and whole_box == local_box
+        if whole.any():
+            rows, cols = np.nonzero(whole)
+            assert whole_box == (cols.min(), rows.min(), cols.max() + 1, rows.max() + 1)
+    assert clean_mask_in(np.zeros((5, 5), bool), 2)[1] is None
+
+
+def test_part_boundaries_sum_the_steps_in_edge_order() -> None:
+    rng = np.random.default_rng(4)
+    grid = rng.integers(1, 4, (12, 15)).astype(np.int64)
+    pts = rng.normal(0.8, 0.05, (12, 15, 3)).astype(np.float32)
+    inside = rng.random((12, 15)) < 0.8
+    expected: dict[tuple[int, int], list[float]] = {}
+    for axis in (0, 1):  # the plain loop over every boundary edge
+        for r in range(12 - (axis == 0)):
+            for c in range(15 - (axis == 1)):
+                r2, c2 = (r + 1, c) if axis == 0 else (r, c + 1)
+                p, q = int(grid[r, c]), int(grid[r2, c2])
+                if p == q or not (inside[r, c] and inside[r2, c2]):
+                    continue
+                dz = float(pts[r, c, 2] - pts[r2, c2, 2])
+                for key, d in (((p, q), dz), ((q, p), -dz)):
+                    entry = expected.setdefault(key, [0.0, 0.0])
+                    entry[0] += 1.0
+                    entry[1] += d
+    got = _boundaries(grid, pts, inside)
+    assert got == {k: (int(n), total / n) for k, (n, total) in expected.items()}
+    assert _boundaries(np.ones((4, 4), np.int64), pts[:4, :4], inside[:4, :4]) == {}
 
 
 def test_near_grid_agrees_with_a_kd_tree_up_to_a_cell() -> None:
