@@ -25,11 +25,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--only", choices=("grammar", "open"), default=None, help="measure one recogniser only"
     )
-    parser.add_argument(
-        "--no-name-correction",
-        action="store_true",
-        help="open: Whisper's names as written, not respelled by sound (bridge.speech.names)",
-    )
     parser.add_argument("--lm", action="store_true", help="also the grammar vs the general LM (--voice)")
     parser.add_argument(
         "--confidence",
@@ -49,8 +44,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     if args.only in (None, "grammar"):
         result["grammar"] = measure(SpeechRecognizer(grammar), args.details)
     if args.only in (None, "open"):
-        recognizer = OpenVocabularyRecognizer(grammar, correct_names=not args.no_name_correction)
-        result["open"] = measure(recognizer, args.details)
+        result["open"] = measure(OpenVocabularyRecognizer(grammar), args.details)
     if args.lm:
         result["grammar_vs_lm"] = _grammar_vs_lm(args)
     if args.confidence:

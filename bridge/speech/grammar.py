@@ -22,7 +22,6 @@ log = logging.getLogger(__name__)
 
 SLOT = "<object>"
 MAX_WORDS = 25  # longer NLU examples are descriptions, left out of the grammar
-MAX_NAME_WORDS = 3  # a name heard outside the grammar ("this is a spirit level"): at most this many words
 _SLOT_A, _SLOT_AN = "<object_a>", "<object_an>"
 _NOT_WORD = re.compile(r"[^a-z' ]+")
 
@@ -103,31 +102,6 @@ class Grammar:
     def accepts(self, text: str) -> bool:
         """Whether ``text`` (normalised) is one complete sentence of the grammar."""
         return self._pattern.fullmatch(normalise(text)) is not None
-
-    def name_span(self, text: str) -> tuple[int, int] | None:
-        """Word positions of the name in ``text`` when it is a grammar sentence with any words (up to
-        ``MAX_NAME_WORDS``) in the label slot ("this is a t cadle" -> (3, 5)); the longest carrier
-        wins. None when no sentence with a slot fits."""
-        words = normalise(text).split()
-        best: tuple[int, int] | None = None
-        for before, after in self._carriers:
-            size = len(words) - len(before) - len(after)
-            fits = 1 <= size <= MAX_NAME_WORDS and words[: len(before)] == list(before)
-            fits = fits and words[len(words) - len(after) :] == list(after)
-            if fits and (best is None or size < best[1] - best[0]):
-                best = (len(before), len(before) + size)
-        return best
-
-    @functools.cached_property
-    def _carriers(self) -> tuple[tuple[tuple[str, ...], tuple[str, ...]], ...]:
-        """The words before and after the slot of every sentence with one slot."""
-        out = []
-        for sentence in self.sentences:
-            words = sentence.split()
-            if words.count(SLOT) == 1:
-                i = words.index(SLOT)
-                out.append((tuple(words[:i]), tuple(words[i + 1 :])))
-        return tuple(dict.fromkeys(out))
 
     @functools.cached_property
     def _slots(self) -> dict[str, tuple[str, ...]]:

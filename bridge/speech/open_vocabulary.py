@@ -12,9 +12,7 @@ heard right*, so it is the router:
   biased towards the known labels (``hotwords``). When Whisper and the grammar heard the same
   sentence with a similar name ("this is a tea kettle" / "this is a tea cattle"), the grammar's known
   spelling wins, and so do the grammar's words when Whisper heard its whole sentence spelled or split
-  differently ("good bye" / "goodbye"); otherwise Whisper's words do, with the name in them respelled
-  by sound against a general English lexicon (bridge.speech.names: "this is a t cadle" -> "this is a
-  tea kettle"), where the grammar's carriers say a name stands.
+  differently ("good bye" / "goodbye"); otherwise Whisper's words do.
 
 Measured (docs/SPEECH.md): sending every sentence that names an object to Whisper, as first built, cost
 in-grammar word accuracy (0.833 -> 0.72: Whisper tiny hears espeak's "box of cookies" as "mark some
@@ -27,7 +25,6 @@ the same scale, so the dialogue's one "please repeat" threshold covers both engi
 from __future__ import annotations
 
 import difflib
-import logging
 from collections.abc import Iterable
 from dataclasses import replace
 from pathlib import Path
@@ -35,11 +32,8 @@ from pathlib import Path
 from bridge.speech.asr import AsrConfig, Recognizer, SpeechRecognizer, Transcript, transcripts
 from bridge.speech.audio import WavSource
 from bridge.speech.grammar import Grammar
-from bridge.speech.names import Carrier, LexiconUnavailable, NameLexicon, corrected_name
 from bridge.speech.whisper import WhisperConfig, WhisperRecognizer, WhisperResult
 from nlu.labels import canonical_label
-
-log = logging.getLogger(__name__)
 
 ACCEPT = 0.5  # the dialogue's asr_min_confidence: a command below it is worth a second opinion
 _SAME_NAME = 0.75  # letter similarity above which Whisper's name is the grammar's known label
@@ -57,7 +51,6 @@ class OpenVocabularyRecognizer:
         asr: AsrConfig | None = None,
         whisper: WhisperConfig | None = None,
         accept: float = ACCEPT,
-        correct_names: bool = True,
     ) -> None:
         # No trigram-LM fallback: what the grammar cannot parse goes to Whisper, which hears it better
         # (the LM search cost ~0.5 s of CPU for a transcript Whisper replaced anyway).
@@ -65,7 +58,6 @@ class OpenVocabularyRecognizer:
         self.whisper = WhisperRecognizer(whisper)
         self.labels: tuple[str, ...] = grammar.labels
         self.accept = accept
-        self.names = _name_lexicon() if correct_names else None
 
     @property
     def grammar(self) -> Grammar:
@@ -87,42 +79,11 @@ class OpenVocabularyRecognizer:
         second = self.whisper.transcribe(audio, self.labels)
         if not second.text:
             return heard
-        reconciled = _reconciled(heard, second, self.grammar.labels)
-        return self._named(heard, reconciled) if reconciled.search == "whisper" else reconciled
-
-    def _named(self, heard: Transcript, whisper: Transcript) -> Transcript:
-        """Whisper's sentence with its name respelled by sound (bridge.speech.names): in the carrier
-        Whisper heard when it is a grammar sentence's ("this is a t cadle"), else in the grammar's.
-        Unchanged when neither has a place for a name (a question, a command)."""
-        if self.names is None:
-            return whisper
-        words, span = whisper.text.split(), self.grammar.name_span(whisper.text)
-        if span is None and heard.search in ("grammar", "nbest"):
-            words, span = heard.text.split(), _label_span(heard.text, self.grammar.labels)
-        if span is None:
-            return whisper
-        before, after = tuple(words[: span[0]]), tuple(words[span[1] :])
-        try:
-            best = corrected_name(self.names, Carrier(before, after), whisper.text, self.labels)
-        except LexiconUnavailable as exc:  # espeak-ng failed on a word the dictionary lacks
-            log.warning("name left as Whisper wrote it: %s", exc)
-            return whisper
-        if best is None:
-            return whisper
-        return replace(whisper, text=" ".join([*before, best.text, *after]))
+        return _reconciled(heard, second, self.grammar.labels)
 
     def _is_command(self, heard: Transcript) -> bool:
         """A grammar sentence the calibrated confidence says was heard right: no second opinion."""
         return heard.search == "grammar" and heard.confidence >= self.accept
-
-
-def _name_lexicon() -> NameLexicon | None:
-    """The lexicon names are respelled against; None (Whisper's spelling kept) if it cannot load."""
-    try:
-        return NameLexicon()
-    except LexiconUnavailable as exc:
-        log.warning("names are left as Whisper writes them: %s", exc)
-        return None
 
 
 def _reconciled(heard: Transcript, second: WhisperResult, labels: tuple[str, ...]) -> Transcript:

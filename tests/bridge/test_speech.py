@@ -38,7 +38,7 @@ from bridge.speech.microphone import (
     SpeakerUnavailable,
     input_devices,
 )
-from bridge.speech.open_evaluation import NEW_OBJECT_NAMES, name_right
+from bridge.speech.open_evaluation import NEW_OBJECT_NAMES, VOICES, held_out, name_right, name_utterances
 from bridge.speech.open_vocabulary import OpenVocabularyRecognizer, _reconciled, transcribe_file
 from bridge.speech.tts import EspeakSpeaker, SpeechOutputError
 from bridge.speech.vad import utterances
@@ -302,6 +302,16 @@ def test_new_object_names_are_new_and_enough() -> None:
     known |= {c.replace("_", " ") for c in list_categories()}
     assert len(NEW_OBJECT_NAMES) >= 50 and len(set(NEW_OBJECT_NAMES)) == len(NEW_OBJECT_NAMES)
     assert [n for n in NEW_OBJECT_NAMES if n in known] == []
+
+
+def test_the_new_names_split_into_two_fixed_halves_of_every_carrier_and_voice() -> None:
+    named = name_utterances()
+    halves = [[u for i, u in enumerate(named) if held_out(i) == held] for held in (False, True)]
+    assert [len(h) for h in halves] == [32, 28]
+    assert not {n for _, n, _ in halves[0]} & {n for _, n, _ in halves[1]}
+    for half in halves:
+        assert {v for _, _, v in half} == set(VOICES)
+        assert {s.split()[0] for s, _, _ in half} == {"this", "it's", "learn", "that"}
 
 
 def test_hotwords_keep_the_most_recent_labels_within_the_prompt() -> None:
