@@ -6,20 +6,20 @@ side; with ``--connect`` the robot's nodes may run elsewhere (``--nodes`` picks 
 Typed, the robot waits longer for an answer than the paper's 20 s (people type slower than they
 speak: ``--answer-timeout``), the ``you>`` prompt is redrawn under every robot line, and lines that
 start with ``:`` are chat commands (``:show SPEC``, ``:scenes``, ``:help``, ``:quit``) that never reach
-the robot. "bye" ends the chat after the robot's goodbye; Ctrl-D and Ctrl-C leave within a second.
+the robot. "bye" ends the chat after the robot's goodbye; Ctrl-D and Ctrl-C leave at once.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
-import os
 import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NoReturn
+from typing import TYPE_CHECKING, Any
 
 from bridge.commands.serve import (
     add_network_arguments,
@@ -70,7 +70,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=_run)
 
 
-def _run(args: argparse.Namespace) -> NoReturn:
+def _run(args: argparse.Namespace) -> int:
     import zenoh
 
     from bridge.nodes.io import ConversationNode, UtteranceSource, Voice
@@ -122,7 +122,7 @@ def _run(args: argparse.Namespace) -> NoReturn:
         code = 1
     finally:
         _leave(screen, saved, farewell=code == 0)
-    _close(closers, code)
+    return _close(closers, code)
 
 
 def _start_view(session: zenoh.Session, args: argparse.Namespace) -> Callable[[], None]:
@@ -361,11 +361,14 @@ def _close_user(user: ConversationNode) -> None:
         user.close()
 
 
-def _close(closers: list[Callable[[], None]], code: int) -> NoReturn:
+def _close(closers: list[Callable[[], None]], code: int) -> int:
     """Leave cleanly: the view, the recorder (its file closed whole), the nodes (each joining its
-    threads) and the session are closed in that order, here, and the streams flushed; then the
-    process ends. Only the interpreter's own teardown is skipped: freeing the models' libraries
-    (torch, spaCy, Open3D) took 6-8 s more on 2 busy cores, with nothing left to save."""
+    threads) and the session are closed in that order, here; then the interpreter exits as usual
+    (atexit handlers, threads, streams) but for its last garbage collections. Those walk every object
+    the model libraries hold (spaCy, transformers, torch): after ``:quit`` or Ctrl-D the exit took
+    3.2-4.5 s, the main thread in Py_FinalizeEx's finalize_modules, _PyGC_CollectNoFail (gdb; load
+    7); with those objects frozen out of the collector's reach it takes 0.6-1.3 s (load 6-9; the
+    os._exit used before, which skipped the atexit handlers too, 0.4 s)."""
     began = time.perf_counter()
     for close in closers:
         try:
@@ -373,7 +376,5 @@ def _close(closers: list[Callable[[], None]], code: int) -> NoReturn:
         except Exception as error:  # leaving: a node that fails to close must not keep us here
             log.debug("closing: %s", error)
     log.info("closed in %.2f s", time.perf_counter() - began)
-    logging.shutdown()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    gc.freeze()  # nothing is left to collect that the end of the process does not free
+    return code

@@ -20,6 +20,7 @@ pexpect = pytest.importorskip("pexpect")
 
 pytestmark = pytest.mark.slow
 STARTUP_S = 400.0  # all nodes on 2 busy cores: 50-80 s measured, Rasa not used
+LEAVE_S = 30.0
 ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
 
 
@@ -66,7 +67,7 @@ def test_a_typed_chat_as_a_person_sees_it(tmp_path: Path) -> None:
     child.expect(r"you> \r\x1b\[Krobot> [^\r\n]+\r\nyou> ", timeout=120)
     child.sendline("bye")
     child.expect_exact("robot> Goodbye!")
-    child.expect(pexpect.EOF, timeout=10)
+    child.expect(pexpect.EOF, timeout=LEAVE_S)
     child.close()
     screen = _screen(tmp_path)
     for component in ("libraries", "camera", "vision", "memory", "nlu", "dialogue", "words"):
@@ -85,7 +86,9 @@ def test_ctrl_d_and_ctrl_c_leave_at_once_with_a_farewell(tmp_path: Path, key: st
     if key == "c":
         child.send("hel")  # Ctrl-C in the middle of a line (Ctrl-D there would delete, not quit)
     child.sendcontrol(key)
-    child.expect_exact("robot> Goodbye!", timeout=5)
-    child.expect(pexpect.EOF, timeout=5)  # leaving takes under a second; 5 s is the margin of a busy CI
+    # At once, not after the robot's 120 s answer time-out: about a second on 2 busy cores (the
+    # figures are in bridge/commands/chat.py _close); the deadlines are a loaded CI's.
+    child.expect_exact("robot> Goodbye!", timeout=LEAVE_S)
+    child.expect(pexpect.EOF, timeout=LEAVE_S)
     child.close()
     assert "Traceback" not in _screen(tmp_path)
