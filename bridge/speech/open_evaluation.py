@@ -114,8 +114,8 @@ def name_utterances(names: Sequence[str] = NEW_OBJECT_NAMES) -> list[tuple[str, 
 
 def held_out(index: int) -> bool:
     """Whether the ``index``-th new name is in the held-out half: blocks of four names (one of each
-    carrier and voice) alternate, development first. Fixed before any error was looked at; anything
-    tuned on this bench is tuned on the development half only."""
+    carrier and voice) alternate, development first. Fixed before the third pass looked at any
+    error; anything tuned on this bench is tuned on the development half only."""
     return (index // len(VOICES)) % 2 == 1
 
 
