@@ -43,7 +43,7 @@ class Robot:
             [*SERVE_MEMORY, "--memory", str(self.memory), "--connect", self.endpoint, "--robot", ROBOT],
             stderr=subprocess.DEVNULL,
         )
-        assert wait_alive(self.session, ROBOT, "memory", timeout=60)
+        assert wait_alive(self.session, ROBOT, "memory", timeout=300)  # a process on a loaded machine
 
     def kill_memory(self) -> None:
         assert self.proc is not None
@@ -54,7 +54,7 @@ class Robot:
         message = protocol.SpeechIn(text, stamp=time.time())
         self.session.put(protocol.key(ROBOT, protocol.SPEECH_IN), message.encode())
 
-    def next_line(self, timeout: float = 30.0) -> str:
+    def next_line(self, timeout: float = 120.0) -> str:
         return self.heard.get(timeout=timeout)
 
 

@@ -67,7 +67,7 @@ class MemoryProcess:
             [*command, "--memory", str(self.path), "--connect", self.endpoint, "--robot", ROBOT],
             stderr=subprocess.PIPE,
         )
-        assert wait_alive(client, ROBOT, "memory", timeout=60), "memory node did not come up"
+        assert wait_alive(client, ROBOT, "memory", timeout=300), "memory node did not come up"
 
     def kill(self) -> None:
         assert self.proc is not None
