@@ -1028,8 +1028,11 @@ class NearGrid:
         self.shape = idx.max(axis=0) + r + 2
         self.strides = np.array([self.shape[1] * self.shape[2], self.shape[2], 1], np.int64)
         self.grid = np.zeros(int(np.prod(self.shape)), bool)
-        flat = np.unique(idx @ self.strides)
-        self.grid[(flat[:, None] + (_ball(r) @ self.strides)[None]).ravel()] = True
+        # Flat cell of each point (integer matmul is slow in numpy; a repeated cell is set twice, harmlessly).
+        flat = idx[:, 0] * self.strides[0] + idx[:, 1] * self.strides[1] + idx[:, 2]
+        ball = _ball(r)
+        offsets = ball[:, 0] * self.strides[0] + ball[:, 1] * self.strides[1] + ball[:, 2]
+        self.grid[(flat[:, None] + offsets[None]).ravel()] = True
 
     def contains(self, query: FloatArray) -> BoolArray:
         return self.contains_xyz(query[:, 0], query[:, 1], query[:, 2])
