@@ -38,7 +38,7 @@ import math
 import os
 import re
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, NamedTuple, Protocol
@@ -55,6 +55,7 @@ Search = Literal["grammar", "nbest", "lm", "whisper", "none"]
 _MODEL = Path(pocketsphinx.get_model_path()) / "en-us"
 _MIN_COMPOUND_PART = 3
 _MIN_UTTERANCE_S = 0.1
+_CHOICE = "choice"  # the search over a few given sentences (``choose``)
 _FILLER = re.compile(r"<sil>|<s>|</s>|\(NULL\)|\[.*\]|\+.*\+")
 _PHONE_SILENCE = re.compile(r"SIL|\+.*\+")
 
@@ -187,6 +188,19 @@ class SpeechRecognizer:
         confidence = self.config.confidence.confidence(evidence)
         return Transcript(text, round(confidence, 3), search, evidence.margin, duration, evidence)
 
+    def choose(self, pcm: bytes, sentences: Sequence[str]) -> str | None:
+        """Which of ``sentences`` (normalised) this recogniser's acoustics hear in ``pcm``: a search over
+        just them. Sentences with a word outside its dictionary are left out; None if none is left."""
+        known = [s for s in dict.fromkeys(sentences) if s and all(self._known(w) for w in s.split())]
+        if not known:
+            return None
+        if len(known) == 1:
+            return known[0]
+        body = " | ".join(f"( {s} )" for s in known)
+        self._add_jsgf_search(_CHOICE, f"#JSGF V1.0;\ngrammar choice;\npublic <choice> = {body};\n")
+        heard = self._decode(_CHOICE, bytes(pcm))
+        return normalise(heard.text) if heard is not None and normalise(heard.text) in known else None
+
     # --- internals -----------------------------------------------------------------------------
 
     def _decode(self, search: str, audio: bytes) -> _Decoded | None:
@@ -250,12 +264,15 @@ class SpeechRecognizer:
                     break
 
     def _add_grammar_search(self, grammar: Grammar) -> None:
+        self._add_jsgf_search("grammar", grammar.to_jsgf())
+
+    def _add_jsgf_search(self, name: str, jsgf: str) -> None:
         # pocketsphinx needs a path: passing grammar text to it crashes the interpreter.
         fd, path = tempfile.mkstemp(prefix="apprentice-", suffix=".gram")
         try:
             with os.fdopen(fd, "w", encoding="utf-8") as out:
-                out.write(grammar.to_jsgf())
-            self._decoder.add_jsgf_file("grammar", path)
+                out.write(jsgf)
+            self._decoder.add_jsgf_file(name, path)
         except RuntimeError as exc:
             raise SpeechRecognitionError(f"pocketsphinx rejected the grammar: {exc}") from None
         finally:

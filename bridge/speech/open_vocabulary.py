@@ -79,7 +79,16 @@ class OpenVocabularyRecognizer:
         second = self.whisper.transcribe(audio, self.labels)
         if not second.text:
             return heard
-        return _reconciled(heard, second, self.grammar.labels)
+        return _reconciled(heard, self._chosen(audio, second), self.grammar.labels)
+
+    def _chosen(self, audio: bytes, second: WhisperResult) -> WhisperResult:
+        """Whisper's hypothesis that pocketsphinx's acoustics hear best (a second acoustic model on
+        the beam's few sentences). One with a word outside pocketsphinx's dictionary drops out ("this
+        is a doormet"; "this is a door mat" stays); when all do, Whisper's best is kept."""
+        if not second.alternatives:
+            return second
+        choice = self.grammar_recognizer.choose(audio, [second.text, *second.alternatives])
+        return replace(second, text=choice) if choice else second
 
     def _is_command(self, heard: Transcript) -> bool:
         """A grammar sentence the calibrated confidence says was heard right: no second opinion."""

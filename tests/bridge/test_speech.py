@@ -360,6 +360,26 @@ def test_the_grammar_keeps_a_known_label_only_when_whisper_heard_it_too(
     assert result.engine == ("pocketsphinx" if kept == grammar_text else "whisper")
 
 
+def test_pocketsphinx_chooses_the_sentence_it_hears_among_whisper_hypotheses(
+    recognizer: SpeechRecognizer, tmp_path: Path
+) -> None:
+    pcm = read_wav(_say("this is a ruler", tmp_path))
+    assert recognizer.choose(pcm, ["and remove it", "this is a ruler", "what is this"]) == "this is a ruler"
+    # A sentence with a word outside the dictionary cannot be heard: the other one is the choice.
+    assert recognizer.choose(pcm, ["this is a rulerr", "this is a mop"]) == "this is a mop"
+    assert recognizer.choose(pcm, ["this is a rulerr", ""]) is None
+
+
+def test_whisper_alternatives_reach_the_choice_only_when_there_are_some(
+    open_recognizer: OpenVocabularyRecognizer, tmp_path: Path
+) -> None:
+    pcm = read_wav(_say("this is a ruler", tmp_path))
+    alone = WhisperResult("this is a rule", 0.4, -0.9, 0.01)
+    assert open_recognizer._chosen(pcm, alone) == alone
+    beam = WhisperResult("and remove it", 0.4, -0.9, 0.01, ("this is a ruler",))
+    assert open_recognizer._chosen(pcm, beam).text == "this is a ruler"
+
+
 @pytest.mark.slow
 def test_known_labels_bias_whisper(open_recognizer: OpenVocabularyRecognizer, tmp_path: Path) -> None:
     pcm = read_wav(_say("this is a tea kettle", tmp_path))
