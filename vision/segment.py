@@ -75,7 +75,10 @@ class SegmentConfig:
     voxel_size: float = 0.01
     plane_distance: float = 0.012  # RANSAC inlier threshold
     ransac_iterations: int = 200
-    ransac_points: int = 4000  # RANSAC scores hypotheses on a random subset of this many voxels
+    # RANSAC scores hypotheses on a random subset of this many voxels: the winner is only a seed (its inliers
+    # are re-selected among all voxels and the plane refit to them), so 2000 give the same figures as 4000
+    # (mOSD, PCL, synthetic showings) at half the RANSAC cost.
+    ransac_points: int = 2000
     hull_points: int = 1500  # the hull is computed on at most this many inliers (a subset keeps the edges)
     max_plane_tries: int = 3  # planes tried, largest first, until a roughly horizontal one
     camera_pitch_deg: float = 35.0  # how far the head camera looks down; sets "up" in the camera frame
