@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 import open3d as o3d
 from scipy import ndimage
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
@@ -545,7 +545,8 @@ def euclidean_clusters(points: FloatArray, tolerance: float) -> npt.NDArray[np.i
         return np.zeros(0, np.int64)
     pairs = cKDTree(points.astype(np.float64)).query_pairs(tolerance, output_type="ndarray")
     n = len(points)
-    graph = coo_matrix((np.ones(len(pairs), bool), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    # float64 CSR: the type connected_components converts any graph to (a boolean COO costs a conversion)
+    graph = csr_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     _, labels = connected_components(graph, directed=False)
     return labels.astype(np.int64)
 
