@@ -84,7 +84,8 @@ class OpenVocabularyRecognizer:
     def _chosen(self, audio: bytes, second: WhisperResult) -> WhisperResult:
         """Whisper's hypothesis that pocketsphinx's acoustics hear best (a second acoustic model on
         the beam's few sentences). One with a word outside pocketsphinx's dictionary drops out ("this
-        is a doormet"; "this is a door mat" stays); when all do, Whisper's best is kept."""
+        is a doormet"; "this is a door mat" stays); when all do, Whisper's best is kept. The confidence
+        stays that of Whisper's best: how sure the beam was, not calibrated for the one chosen."""
         if not second.alternatives:
             return second
         choice = self.grammar_recognizer.choose(audio, [second.text, *second.alternatives])
