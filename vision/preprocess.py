@@ -130,8 +130,23 @@ def crop(image: npt.NDArray, box: tuple[int, int, int], fill: float | tuple[int,
 
 
 def fade_weights(mask: BoolArray, width: float) -> FloatArray:
-    """Per-pixel weight of the image: 1 on the mask, falling linearly to 0 over ``width`` pixels outside."""
-    distance = ndimage.distance_transform_edt(~mask)
+    """Per-pixel weight of the image: 1 on the mask, falling linearly to 0 over ``width`` pixels outside.
+
+    Only pixels within ``width`` of the mask's bbox can weigh anything, so the distance transform runs on
+    that window (every mask pixel lies in it: the same exact distances there) and the rest stays 0.
+    """
+    if not mask.any():
+        return _fade(ndimage.distance_transform_edt(~mask), width)
+    x0, y0, x1, y1 = _bbox(mask)
+    reach = int(np.ceil(width)) + 1  # farther than width from every mask pixel beyond this
+    h, w = mask.shape
+    window = (slice(max(0, y0 - reach), min(h, y1 + reach)), slice(max(0, x0 - reach), min(w, x1 + reach)))
+    weights = np.zeros(mask.shape, np.float32)
+    weights[window] = _fade(ndimage.distance_transform_edt(~mask[window]), width)
+    return weights
+
+
+def _fade(distance: npt.NDArray[np.float64], width: float) -> FloatArray:
     return np.clip(1.0 - distance / max(width, 1e-6), 0.0, 1.0).astype(np.float32)
 
 

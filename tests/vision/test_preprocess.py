@@ -155,3 +155,18 @@ def test_square_box_is_square_and_contains_the_mask(margin: float) -> None:
     x0, y0, side = square_box(mask, margin)
     assert x0 <= 100 and y0 <= 50 and x0 + side >= 200 and y0 + side >= 80
     assert side == pytest.approx(100 * (1 + 2 * margin), abs=2)
+
+
+def test_fade_weights_equal_the_whole_image_distance_transform() -> None:
+    from scipy import ndimage
+
+    rng = np.random.default_rng(5)
+    for i in range(60):
+        mask = np.zeros((int(rng.integers(1, 90)), int(rng.integers(1, 90))), bool)
+        if i % 6:
+            y0, x0 = int(rng.integers(0, mask.shape[0])), int(rng.integers(0, mask.shape[1]))
+            mask[y0 : y0 + int(rng.integers(1, 40)), x0 : x0 + int(rng.integers(1, 40))] = True
+            mask &= rng.random(mask.shape) < 0.8
+        for width in (2.5, 17.92):
+            whole = np.clip(1.0 - ndimage.distance_transform_edt(~mask) / width, 0.0, 1.0).astype(np.float32)
+            np.testing.assert_array_equal(fade_weights(mask, width), whole)
