@@ -36,12 +36,16 @@ def normal_planes(points: FloatArray, smooth: int = 5, step: int = 2) -> FloatAr
     planes = np.array(np.moveaxis(points, -1, 0), dtype=np.float32, order="C")  # a copy: zeroed below
     valid = np.isfinite(planes).all(axis=0)
     weight = uniform_filter(valid.astype(np.float32), smooth, mode="nearest")
-    invalid = ~valid
-    planes[:, invalid] = 0.0
+    # Boolean-mask assignment walks the mask once per plane and is slow on scattered pixels; the
+    # invalid pixels' flat indices, found once, address each plane directly (the same stores).
+    invalid = np.flatnonzero(~valid)
+    for plane in planes:
+        plane.ravel()[invalid] = 0.0
     planes = uniform_filter(planes, (1, smooth, smooth), mode="nearest")  # the size-1 axis is skipped
     with np.errstate(invalid="ignore", divide="ignore"):
         planes /= weight
-    planes[:, invalid] = np.nan
+    for plane in planes:
+        plane.ravel()[invalid] = np.nan
     if h <= 2 * step or w <= 2 * step:
         return normals
     inner = planes[:, step:-step, step:-step]
