@@ -571,6 +571,8 @@ def _split(
     x0, y0, x1, y1 = cand.bbox
     pts, ok = scene.window(cand.bbox, s)
     inside = ok & cand.mask[y0:y1:s, x0:x1:s]
+    if np.count_nonzero(inside) < 2 * config.min_part_pixels:
+        return [cand]  # too few pixels for two parts that may stand alone: no normals needed to say so
     pts = np.where(inside[..., None], pts, np.nan).astype(np.float32)
     cut = _cut_pixels(pts, inside, config)
     labels, n = ndimage.label(inside & ~cut)
