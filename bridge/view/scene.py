@@ -135,7 +135,7 @@ class SceneLogger:
         self._drawn_at = -math.inf  # camera stamp of the last frame drawn
         self._depth_at = -math.inf  # and of the last depth image
         self._bare: float | None = None  # stamp of a frame drawn without vision's report
-        self._early: VisionObjects | None = None  # a report drawn before its frame came: points to add
+        self._early: VisionObjects | None = None  # a due report whose frame has not come yet
         self._report_seen = time.monotonic()  # of the last vision report (or the start: vision may come)
         self._pinhole: tuple[float, ...] | None = None
         self._collecting = False
@@ -166,13 +166,20 @@ class SceneLogger:
             if report.stamp == self._bare:  # its frame was drawn alone: vision is back, draw its objects
                 self._draw_objects(report, self._frame_at(report.stamp))
             elif self._due(report.stamp):
+                self._draw_early_alone()
                 frame = self._frame_at(report.stamp)
-                if frame is not None:
+                if frame is None:  # the frame's subscriber lags behind vision's (its own thread): wait
+                    self._early = report
+                else:
                     self._draw_frame(frame)
-                self._draw_objects(report, frame)
-                # The frame's subscriber may lag behind vision's report (its own thread, under load).
-                self._early = report if frame is None else None
+                    self._draw_objects(report, frame)
             self._bare = None
+
+    def _draw_early_alone(self) -> None:
+        """The report still waiting for its frame, drawn without it (its frame was dropped)."""
+        if self._early is not None:
+            self._draw_objects(self._early, None)
+            self._early = None
 
     def _due(self, stamp: float) -> bool:
         """At most ``max_hz`` frames per second of camera time; a stamp going back (a new replay) is due."""

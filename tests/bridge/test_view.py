@@ -131,7 +131,7 @@ def test_a_report_that_arrives_before_its_frame_is_drawn_with_its_points_when_th
     scene.stream.disconnect()
     counts = rows(path)
     assert scene.frames_drawn == 3
-    assert counts["/world/camera/objects"] == 6  # boxes at once, again with the frame
+    assert counts["/world/camera/objects"] == 3  # each report drawn once, with its frame
     assert counts["/world/segments"] == 3 and counts["/world/camera/color"] == 3
 
 
