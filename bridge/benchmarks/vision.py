@@ -2,7 +2,9 @@
 
 Frames: a synthetic showing (hand included) or, with ``--pcd``, the real PCL captures repeated; the
 real-capture rows (mOSD multi-object scenes, the PCL captures) compare with the pipeline without the
-split and, with ``--segment-baseline FILE``, with an older segmenter, alternating frame by frame. The
+split and, with ``--segment-baseline FILE``, with an older segmenter, alternating frame by frame; with
+``--baseline-tree DIR`` (a checkout of an older commit) the whole current pipeline against that tree's,
+each in its own process, alternating frame by frame. The
 process is pinned to ``--cores`` CPUs (default 1: the issue's one-core target of 33 ms per frame), and
 CPU time is reported next to wall clock: on a shared machine the CPU time is what a dedicated core
 would take, and the target is judged on it. The
@@ -14,6 +16,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -21,10 +25,32 @@ from typing import Any
 NAME = "vision"
 HELP = "segment/track/mask/crop stage timings per 640x480 frame (median, p95, points/s)"
 TARGET_MS = 33.0
-DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
+ROOT = Path(__file__).resolve().parents[2]
+DATA = ROOT / ".." / "shared" / "data"
 # Real multi-object frames: stacked boxes, occluded objects, cylinders side by side (3-8 objects each).
 MOSD_SCENES = ("learn21", "learn22", "learn24", "learn28", "learn33", "learn34", "learn36", "learn39")
 PCL_CAPTURES = ("table_scene_mug_stereo_textured", "milk_cartoon_all_small_clorox")
+# Run in a child process as `python -c WORKER TREE PCD...`: times TREE's own VisionPipeline (read_pcd
+# included) on the frames, one frame per index read from stdin, each on a reset tracker. Only what every
+# tree of this project has is used, so an old checkout runs it unchanged.
+WORKER = """
+import sys, time
+tree, paths = sys.argv[1], sys.argv[2:]
+sys.path.insert(0, tree)
+import vision
+from vision.pipeline import VisionPipeline
+from vision.sources.pcd import read_pcd
+frames = [read_pcd(p) for p in paths]
+pipeline = VisionPipeline()
+pipeline.process(frames[0])
+print(vision.__file__, flush=True)
+for line in sys.stdin:
+    pipeline.reset()
+    frame = frames[int(line)]
+    cpu = time.process_time()
+    pipeline.process(frame)
+    print((time.process_time() - cpu) * 1000.0, flush=True)
+"""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -46,6 +72,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="an older vision/segment.py (e.g. `git show REV:vision/segment.py > FILE`): the real-capture "
         "rows also time the pipeline with it, frame by frame alternating with the current one",
+    )
+    parser.add_argument(
+        "--baseline-tree",
+        type=Path,
+        default=None,
+        help="a checkout of an older commit (e.g. `git worktree add DIR REV`): the real-capture rows also "
+        "time that tree's whole pipeline against this one's, each in its own process, alternating",
     )
 
 
@@ -105,14 +138,17 @@ def _measure(args: argparse.Namespace) -> dict[str, Any]:
         "stages": stages,
         "no_downsampling_total_cpu_ms_median": round(base_total, 1),
         "speedup_vs_no_downsampling": round(base_total / max(same_total, 1e-6), 1),
-        "real_captures": [] if args.no_real else _real_rows(args.real_data, args.segment_baseline),
+        "real_captures": []
+        if args.no_real
+        else _real_rows(args.real_data, args.segment_baseline, args.baseline_tree),
     }
 
 
-def _real_rows(data: Path, baseline: Path | None = None) -> list[dict[str, Any]]:
+def _real_rows(data: Path, baseline: Path | None = None, tree: Path | None = None) -> list[dict[str, Any]]:
     """Per real frame set: CPU median of the pipeline, and of it without the touching-object split
     (the pipeline before issue 13) on the same frames, each frame on a fresh tracker; with ``baseline``
-    (an older segment.py) also the pipeline with that segmenter, alternating frame by frame."""
+    (an older segment.py) also the pipeline with that segmenter, alternating frame by frame; with
+    ``tree`` (an older checkout) that tree's whole pipeline against this one's (:func:`_cpu_trees`)."""
     import numpy as np
 
     from vision.pipeline import PipelineConfig, VisionPipeline
@@ -136,6 +172,14 @@ def _real_rows(data: Path, baseline: Path | None = None) -> list[dict[str, Any]]
                 "baseline_cpu_ms_median": round(float(np.median(old)), 2),
                 "alternating_cpu_ms_median": round(float(np.median(alternating)), 2),
                 "ratio_to_baseline": round(float(np.median(alternating) / max(np.median(old), 1e-6)), 2),
+            }
+        if tree is not None:
+            current, older = _cpu_trees(tree, paths)
+            extra |= {
+                "baseline_tree": str(tree),
+                "tree_baseline_cpu_ms_median": round(float(np.median(older)), 2),
+                "tree_current_cpu_ms_median": round(float(np.median(current)), 2),
+                "ratio_to_tree_baseline": round(float(np.median(current) / max(np.median(older), 1e-6)), 2),
             }
         rows.append(
             extra
@@ -189,6 +233,58 @@ def _cpu_against(baseline: Path, frames: list[Any], repeats: int = 3) -> tuple[l
     finally:
         vision.pipeline.segment = current
     return times["now"], times["old"]
+
+
+def _cpu_trees(tree: Path, paths: list[Path], repeats: int = 3) -> tuple[list[float], list[float]]:
+    """CPU ms per frame of this tree's pipeline and of ``tree``'s, each in a child process of its own (the
+    same start-up for both, no module of one seen by the other), asked for the same frame in turn (the
+    order swapped every repeat) so that both see the same load; per frame the median of ``repeats``."""
+    import statistics
+
+    if not (tree / "vision" / "pipeline.py").is_file():
+        raise ValueError(f"{tree} is not a checkout of this project (no vision/pipeline.py)")
+    workers = [_start_worker(ROOT, paths), _start_worker(tree.resolve(), paths)]
+    times: tuple[list[float], list[float]] = ([], [])
+    try:
+        for i in range(len(paths)):
+            runs: tuple[list[float], list[float]] = ([], [])
+            for r in range(repeats):
+                for k in (0, 1) if r % 2 == 0 else (1, 0):
+                    runs[k].append(_ask(workers[k], i))
+            for k in (0, 1):
+                times[k].append(statistics.median(runs[k]))
+    finally:
+        for worker in workers:
+            if worker.stdin is not None:
+                worker.stdin.close()
+            worker.wait(timeout=30)
+    return times
+
+
+def _start_worker(tree: Path, paths: list[Path]) -> subprocess.Popen[str]:
+    """A :data:`WORKER` process on ``tree``, once it has loaded the frames and warmed up; it must have
+    imported ``tree``'s own vision package (not this checkout's, which the virtual env puts on the path)."""
+    worker = subprocess.Popen(
+        [sys.executable, "-c", WORKER, str(tree), *map(str, paths)],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=tree,
+    )
+    assert worker.stdout is not None
+    loaded = Path(worker.stdout.readline().strip())
+    if not loaded.is_relative_to(tree):
+        worker.kill()
+        raise ValueError(f"the pipeline of {tree} did not start (vision imported from {loaded or 'nowhere'})")
+    return worker
+
+
+def _ask(worker: subprocess.Popen[str], index: int) -> float:
+    """CPU ms the worker took for frame ``index``."""
+    assert worker.stdin is not None and worker.stdout is not None
+    worker.stdin.write(f"{index}\n")
+    worker.stdin.flush()
+    return float(worker.stdout.readline())
 
 
 def _cpu_each(pipeline: Any, frames: list[Any], repeats: int = 3) -> list[float]:
