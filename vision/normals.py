@@ -59,13 +59,22 @@ def normal_planes(points: FloatArray, smooth: int = 5, step: int = 2) -> FloatAr
         n /= np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
         # Orient towards the camera: a visible surface faces the ray's origin.
         flip = n[0] * inner[0] + n[1] * inner[1] + n[2] * inner[2] > 0
-    np.negative(n, out=n, where=flip)
+    # A multiplication by -1 or 1 is the negation exactly (where ``flip`` holds, n is finite), at a
+    # fifth of the cost of a masked ``np.negative(..., where=flip)``.
+    n *= np.where(flip, np.float32(-1.0), np.float32(1.0))
     normals[:, step:-step, step:-step] = n
     return normals
 
 
 def normals_image(points: FloatArray, smooth: int = 5, step: int = 2) -> npt.NDArray[np.uint8]:
-    """The normals as an RGB image: (n + 1) / 2 · 255; pixels without a normal get mid-grey."""
-    normals = surface_normals(points, smooth, step)
-    image = np.nan_to_num((normals + 1.0) * 127.5, nan=128.0)
-    return np.ascontiguousarray(np.clip(np.rint(image), 0, 255).astype(np.uint8))
+    """The normals as an RGB image: (n + 1) / 2 · 255; pixels without a normal get mid-grey.
+
+    Worked in place on the contiguous (3, H, W) planes and interleaved only as bytes at the end: the
+    same values as on the (H, W, 3) view, without strided float passes."""
+    image = normal_planes(points, smooth, step)
+    image += 1.0
+    image *= 127.5
+    np.nan_to_num(image, copy=False, nan=128.0)
+    np.rint(image, out=image)
+    np.clip(image, 0, 255, out=image)
+    return np.ascontiguousarray(np.moveaxis(image.astype(np.uint8), 0, -1))

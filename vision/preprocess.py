@@ -121,9 +121,10 @@ def crop(image: npt.NDArray, box: tuple[int, int, int], fill: float | tuple[int,
     """A square crop that may extend past the image; outside pixels get ``fill``."""
     x0, y0, side = box
     out = np.empty((side, side, *image.shape[2:]), image.dtype)
-    out[...] = fill
     h, w = image.shape[:2]
     sx0, sy0, sx1, sy1 = max(0, x0), max(0, y0), min(w, x0 + side), min(h, y0 + side)
+    if (sx0, sy0, sx1, sy1) != (x0, y0, x0 + side, y0 + side):  # filled only where the image cannot
+        out[...] = fill
     if sx1 > sx0 and sy1 > sy0:
         out[sy0 - y0 : sy1 - y0, sx0 - x0 : sx1 - x0] = image[sy0:sy1, sx0:sx1]
     return out

@@ -235,10 +235,10 @@ def _segment(frame: RGBDFrame, config: SegmentConfig) -> SegmentResult:
     stride, notes = _stride(h * w, frame.intrinsics.fx, config)
     sub_points, sub_ok = scene.window((0, 0, w, h), stride)
     timer.lap("passthrough")
-    voxels, colors = _voxelize(sub_points[sub_ok], frame.color[::stride, ::stride][sub_ok], config.voxel_size)
+    voxels, colors = _voxelize(*_pick(frame, sub_points, sub_ok, stride), config.voxel_size)
     timer.lap("voxel")
     result = SegmentResult(SegmentStatus.OK, notes=notes, voxel_count=len(voxels), stride=stride)
-    n_in = int(sub_ok.sum())
+    n_in = int(np.count_nonzero(sub_ok))
     result.counts = {"passthrough": h * w, "voxel": n_in, "plane": len(voxels), "hull_prism": len(voxels)}
     if len(voxels) < config.min_plane_points:
         result.status, result.message = SegmentStatus.EMPTY, f"only {len(voxels)} voxels in the region"
@@ -290,6 +290,18 @@ def _stride(count: int, fx: float, config: SegmentConfig) -> tuple[int, list[str
         return stride, []
     stride = int(np.ceil(np.sqrt(count / config.max_points)))
     return stride, [f"huge cloud: {count} pixels, subsampled with pixel stride {stride}"]
+
+
+def _pick(
+    frame: RGBDFrame, points: FloatArray, ok: BoolArray, stride: int
+) -> tuple[FloatArray, npt.NDArray[np.uint8]]:
+    """The points of a strided full-frame window where ``ok`` holds, and their pixels' colours, in pixel
+    order: ``points[ok]`` and ``color[::stride, ::stride][ok]``, gathered by flat indices (``np.take``
+    copies whole rows; boolean indexing of (H, W, 3) arrays costs several times more)."""
+    picked = np.flatnonzero(ok)
+    rows, cols = np.divmod(picked, ok.shape[1])
+    pixels = rows * (stride * frame.shape[1]) + cols * stride
+    return np.take(points.reshape(-1, 3), picked, axis=0), np.take(frame.color.reshape(-1, 3), pixels, axis=0)
 
 
 def _voxelize(pts: FloatArray, rgb: npt.NDArray[np.uint8], voxel: float) -> tuple[FloatArray, FloatArray]:
@@ -1052,9 +1064,8 @@ class NearGrid:
             inside &= (idx >= 0) & (idx < size)
             idx *= stride
             flat += idx
-        out = np.zeros(len(x), bool)
-        out[inside] = self.grid[flat[inside]]
-        return out
+        # Clipped indices are read but masked out: the same answer as indexing by ``inside`` alone.
+        return np.take(self.grid, flat, mode="clip") & inside
 
 
 def pixel_box(frame: RGBDFrame, pts: FloatArray, margin: int = 0) -> tuple[int, int, int, int] | None:
