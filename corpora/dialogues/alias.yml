@@ -47,7 +47,10 @@ dialogues:
     expect: {knowledge: [mug], aliases: {}}
 
   - name: a dissimilar label is not asked about
-    knowledge: [shampoo]
+    # The apple, not the shampoo of paper V-A 1: the two bottles look alike (open-set score 1.12-1.18
+    # against the 1.05 cut-off, and two stray views in the shampoo's showing flip it), so the robot
+    # may rightly doubt the name; this dialogue is about the alias question (apple: score >= 1.33).
+    knowledge: [apple]
     camera: synthetic:laundry_detergent
     turns:
       - user: This is a laundry detergent.
@@ -56,7 +59,7 @@ dialogues:
         robot:
           - Ok, could you show me the laundry detergent?
           - I finished learning the laundry detergent.
-    expect: {knowledge: [laundry detergent, shampoo]}
+    expect: {knowledge: [apple, laundry detergent]}
 
   - name: with similarity turned off a similar label is learned as new
     # Nobody asked whether a cup is the mug, and the learner takes the cup's views for the mug, so the
