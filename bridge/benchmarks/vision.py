@@ -272,9 +272,10 @@ def _start_worker(tree: Path, paths: list[Path]) -> subprocess.Popen[str]:
         cwd=tree,
     )
     assert worker.stdout is not None
-    loaded = Path(worker.stdout.readline().strip())
-    if not loaded.is_relative_to(tree):
+    loaded = worker.stdout.readline().strip()  # empty when the worker died
+    if not loaded or not Path(loaded).is_relative_to(tree):
         worker.kill()
+        worker.wait()
         raise ValueError(f"the pipeline of {tree} did not start (vision imported from {loaded or 'nowhere'})")
     return worker
 
