@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -160,9 +161,15 @@ def blend_to_mean(image: npt.NDArray[np.uint8], alpha: FloatArray) -> npt.NDArra
 
 
 def _blend_all(alpha: FloatArray, *images: npt.NDArray[np.uint8]) -> list[npt.NDArray[np.uint8]]:
-    """:func:`blend_to_mean` of several images with one set of weights, the background term shared."""
-    weight = np.rint(alpha * 256.0).astype(np.uint16)[..., None]
-    background = (256 - weight) * np.asarray(IMAGENET_MEAN, np.uint16) + np.uint16(128)
+    """:func:`blend_to_mean` of several images with one set of weights, the background term shared.
+
+    The weights are repeated per channel first: every product is then between arrays of one shape
+    (a weight broadcast along the 3-long channel axis runs numpy's inner loop 3 elements at a time,
+    about four times slower for the same integers)."""
+    weight = np.repeat(np.rint(alpha * 256.0).astype(np.uint16), 3).reshape(*alpha.shape, 3)
+    background = 256 - weight
+    background *= _mean_image(background.shape)
+    background += np.uint16(128)
     out = []
     for image in images:
         blended = weight * image
@@ -170,6 +177,14 @@ def _blend_all(alpha: FloatArray, *images: npt.NDArray[np.uint8]) -> list[npt.ND
         blended >>= 8
         out.append(blended.astype(np.uint8))
     return out
+
+
+@functools.cache
+def _mean_image(shape: tuple[int, ...]) -> npt.NDArray[np.uint16]:
+    """The ImageNet mean colour as an image of ``shape`` (H, W, 3), read-only (shared between calls)."""
+    image = np.broadcast_to(np.asarray(IMAGENET_MEAN, np.uint16), shape).copy()
+    image.setflags(write=False)
+    return image
 
 
 def _resize(image: npt.NDArray[np.uint8], size: int) -> npt.NDArray[np.uint8]:
