@@ -1,6 +1,8 @@
 """Offline speech recognition with pocketsphinx: a grammar of teaching sentences, the general LM as fallback.
 
-One pocketsphinx Decoder holds three searches over the same acoustic model:
+Two pocketsphinx Decoders over the same acoustic model hold three searches (the phone loop has a
+decoder of its own, so it runs beside the grammar search while the user speaks: ``begin``, ``feed``,
+``finish``; only the tail of both is left when the speech ends):
 
 * ``grammar`` — the JSGF grammar of bridge.speech.grammar (written to a file: pocketsphinx crashes
   the process when handed JSGF *text*);
@@ -38,8 +40,8 @@ import math
 import os
 import re
 import tempfile
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, NamedTuple, Protocol
 
@@ -47,7 +49,14 @@ import pocketsphinx
 
 from bridge.speech.audio import SAMPLE_RATE, AudioFormatError, AudioSource, WavSource
 from bridge.speech.grammar import Grammar, normalise
-from bridge.speech.vad import VadConfig, utterances
+from bridge.speech.vad import (
+    SpeechAudio,
+    SpeechEnded,
+    SpeechStarted,
+    UtteranceEvent,
+    VadConfig,
+    utterance_events,
+)
 
 log = logging.getLogger(__name__)
 
@@ -143,8 +152,19 @@ class _Decoded(NamedTuple):
     segments: tuple[tuple[str, int, int], ...]
 
 
+@dataclass
+class _Streamed:
+    """The utterance being fed: its samples so far, whether it is decoded as it comes (``live``) or at
+    its end, and whether the searches have started on it."""
+
+    live: bool
+    audio: bytearray = field(default_factory=bytearray)
+    decoding: bool = False
+
+
 class SpeechRecognizer:
-    """Transcribes one utterance of 16 kHz mono int16 PCM at a time. Not thread-safe: one per thread."""
+    """Transcribes one utterance of 16 kHz mono int16 PCM at a time, at once (``transcribe``) or fed as
+    it is spoken (``begin``, ``feed``..., ``finish``). Not thread-safe: one per thread."""
 
     def __init__(self, grammar: Grammar, config: AsrConfig | None = None) -> None:
         self.config = config or AsrConfig()
@@ -159,28 +179,79 @@ class SpeechRecognizer:
         self._add_compound_words(grammar.words())
         self.grammar = grammar.restricted(self._known)
         self._add_grammar_search(self.grammar)
-        self._decoder.add_allphone_file("phones", str(_MODEL / "en-us-phone.lm.bin"))
+        # The phone loop has a decoder of its own, so it can run beside the grammar search while the
+        # user speaks (one decoder runs one search at a time); same acoustic model, same score units.
+        try:
+            self._phones = pocketsphinx.Decoder(
+                loglevel="FATAL",
+                allphone=str(_MODEL / "en-us-phone.lm.bin"),
+                lm=None,
+                samprate=float(self.config.sample_rate),
+            )
+        except (ValueError, RuntimeError) as exc:
+            raise SpeechRecognitionError(f"cannot load the pocketsphinx phone loop: {exc}") from None
+        self._utterance: _Streamed | None = None
+        # Live decoding normalises the cepstra by the mean of the speech heard before; until there is
+        # some, by pocketsphinx's fixed guess, with which "what is this" came out as "what is it is".
+        # So the first utterance is decoded at its end, whole, by its own mean (as every one was
+        # before streaming), which then carries the live decoding of the next ones.
+        self._heard_speech = False
 
     def transcribe(self, pcm: bytes | bytearray | memoryview) -> Transcript:
-        """The transcript of one utterance (already cut by voice activity detection, or a whole clip)."""
+        """The transcript of one utterance (already cut by voice activity detection, or a whole clip):
+        the streamed form with all of it at once, so files and the live path hear alike."""
+        self.begin()
+        self.feed(pcm)
+        return self.finish()
+
+    def begin(self) -> None:
+        """Start an utterance: ``feed`` its samples as they arrive, ``finish`` when it has ended."""
+        self._utterance = _Streamed(live=self._heard_speech)
+
+    def feed(self, pcm: bytes | bytearray | memoryview) -> None:
+        """Decode the utterance's next samples now, while the user may still be speaking. The first
+        ``_MIN_UTTERANCE_S`` are held back: shorter input is no word (and crashes the decoder)."""
+        utterance = self._streamed()
         audio = bytes(pcm)
         if len(audio) % 2:
             raise AudioFormatError("PCM must be whole 16-bit samples (an even number of bytes)")
-        duration = len(audio) / (2 * self.config.sample_rate)
-        if duration < _MIN_UTTERANCE_S:  # too short for a word (and an empty buffer crashes the decoder)
+        utterance.audio += audio
+        if not utterance.live:
+            return
+        if not utterance.decoding:
+            if len(utterance.audio) < _MIN_UTTERANCE_S * 2 * self.config.sample_rate:
+                return
+            self._start_searches()
+            utterance.decoding, audio = True, bytes(utterance.audio)
+        self._decoder.process_raw(audio, full_utt=False)
+        self._phones.process_raw(audio, full_utt=False)
+
+    def finish(self) -> Transcript:
+        """The transcript of the utterance fed since ``begin``: only the search's tail is left to do."""
+        utterance = self._streamed()
+        self._utterance = None
+        duration = len(utterance.audio) / (2 * self.config.sample_rate)
+        if duration < _MIN_UTTERANCE_S:
             return Transcript.nothing(duration)
-        heard, search = self._decode_grammar(audio) if self.config.use_grammar else (None, "none")
-        if heard is None:
-            if self.config.use_grammar and not self.config.lm_fallback:
+        if not utterance.live:
+            self._start_searches()
+            self._decoder.process_raw(bytes(utterance.audio), full_utt=True)
+            self._phones.process_raw(bytes(utterance.audio), full_utt=True)
+        self._decoder.end_utt()
+        self._phones.end_utt()
+        self._heard_speech = True
+        reference = self._hypothesis(self._phones)
+        heard, search = self._grammar_result() if self.config.use_grammar else (self._hypothesis(), "lm")
+        if heard is None and self.config.use_grammar:
+            if not self.config.lm_fallback:
                 return Transcript.nothing(duration)
-            log.debug("no complete grammar sentence (%r): using the language model", heard)
-            heard, search = self._decode(self._lm_search, audio), "lm"
-        reference = self._decode("phones", audio)
+            log.debug("no complete grammar sentence: using the language model")
+            heard, search = self._decode(self._lm_search, bytes(utterance.audio)), "lm"
         if heard is None or reference is None or not normalise(heard.text):
             return Transcript.nothing(duration)
         text = normalise(heard.text)
         evidence = Evidence(
-            margin=round((heard.score - reference.score) / max(self._decoder.n_frames(), 1), 3),
+            margin=round((heard.score - reference.score) / max(self._phones.n_frames(), 1), 3),
             grammar_path=search == "grammar",
             words=len(text.split()),
             unexplained_frames=_unexplained_frames(heard.segments, reference.segments),
@@ -203,27 +274,42 @@ class SpeechRecognizer:
 
     # --- internals -----------------------------------------------------------------------------
 
+    def _streamed(self) -> _Streamed:
+        if self._utterance is None:
+            raise SpeechRecognitionError("no utterance begun: call begin() before feed() and finish()")
+        return self._utterance
+
+    def _start_searches(self) -> None:
+        self._decoder.activate_search("grammar" if self.config.use_grammar else self._lm_search)
+        self._decoder.start_utt()
+        self._phones.start_utt()
+
     def _decode(self, search: str, audio: bytes) -> _Decoded | None:
-        """The hypothesis of one search over the whole utterance, with its score and segments."""
+        """The hypothesis of one search over a whole utterance at once (the LM fallback, ``choose``)."""
         self._decoder.activate_search(search)
         self._decoder.start_utt()
         self._decoder.process_raw(audio, full_utt=True)
         self._decoder.end_utt()
-        hyp = self._decoder.hyp()
+        return self._hypothesis()
+
+    def _hypothesis(self, decoder: pocketsphinx.Decoder | None = None) -> _Decoded | None:
+        """The ended utterance's best path on ``decoder`` (the main one by default), score and segments."""
+        decoder = decoder or self._decoder
+        hyp = decoder.hyp()
         if hyp is None or hyp.best_score <= 0.0:
             return None
         # The binding hands back exp(score); logmath.log recovers pocketsphinx's integer score.
-        segments = tuple((s.word, s.start_frame, s.end_frame) for s in self._decoder.seg())
-        return _Decoded(hyp.hypstr, float(self._decoder.get_logmath().log(hyp.best_score)), segments)
+        segments = tuple((s.word, s.start_frame, s.end_frame) for s in decoder.seg())
+        return _Decoded(hyp.hypstr, float(decoder.get_logmath().log(hyp.best_score)), segments)
 
-    def _decode_grammar(self, audio: bytes) -> tuple[_Decoded | None, Search]:
+    def _grammar_result(self) -> tuple[_Decoded | None, Search]:
         """The best *complete* grammar sentence among the first ``nbest`` hypotheses, or None.
 
         When no path reaches the grammar's end, pocketsphinx returns the best partial path ("good
         bye" for "goodbye", a prefix of "good bye robot"); a complete sentence is often just behind it.
         An n-best hypothesis has no segments of its own: the best path's stand in for them.
         """
-        best = self._decode("grammar", audio)
+        best = self._hypothesis()
         if best is None:
             return None, "none"
         if self.grammar.accepts(best.text):
@@ -289,19 +375,40 @@ def _unexplained_frames(
 
 
 class Recognizer(Protocol):
-    """Anything that transcribes one utterance: the grammar recogniser or the open-vocabulary one."""
+    """Anything that transcribes one utterance: the grammar recogniser or the open-vocabulary one,
+    at once (``transcribe``) or streamed as it is spoken (``begin``, ``feed``..., ``finish``)."""
 
     def transcribe(self, pcm: bytes | bytearray | memoryview) -> Transcript: ...
+
+    def begin(self) -> None: ...
+
+    def feed(self, pcm: bytes | bytearray | memoryview) -> None: ...
+
+    def finish(self) -> Transcript: ...
 
 
 def transcripts(
     recognizer: Recognizer, source: AudioSource, vad: VadConfig | None = None
 ) -> Iterator[Transcript]:
-    """The live path: cut ``source`` (microphone or WAV) into utterances, transcribe each one."""
-    for utterance in utterances(source, vad):
-        heard = recognizer.transcribe(utterance.pcm)
+    """The live path: cut ``source`` (microphone or WAV) into utterances, each one decoded while it is
+    spoken; its transcript comes as soon as the VAD has seen its end."""
+    for _, heard in streamed(recognizer, utterance_events(source, vad)):
         if heard.text:
             yield heard
+
+
+def streamed(
+    recognizer: Recognizer, events: Iterable[UtteranceEvent]
+) -> Iterator[tuple[SpeechEnded, Transcript]]:
+    """Each utterance of ``events`` (where its speech lay) and its transcript, the recogniser fed
+    each chunk as it comes."""
+    for event in events:
+        if isinstance(event, SpeechStarted):
+            recognizer.begin()
+        elif isinstance(event, SpeechAudio):
+            recognizer.feed(event.pcm)
+        else:
+            yield event, recognizer.finish()
 
 
 def transcribe_wav(path: Path | str, grammar: Grammar, vad: VadConfig | None = None) -> Transcript:

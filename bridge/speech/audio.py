@@ -7,6 +7,7 @@ error that says how to convert it, rather than resampled silently.
 
 from __future__ import annotations
 
+import time
 import wave
 from pathlib import Path
 from types import TracebackType
@@ -67,6 +68,37 @@ class WavSource:
 
     def __exit__(self, *_exc: type[BaseException] | BaseException | TracebackType | None) -> None:
         self.close()
+
+
+class RealTimeSource:
+    """An AudioSource that delivers another one's samples no faster than real time, like a microphone:
+    the samples up to stream time t are returned no sooner than t after the first read. A reader that
+    falls behind gets what has arrived at once (the microphone's buffer). Benchmarks of a streaming
+    recogniser need it: with a file read at full speed, decoding "while the user speaks" costs nothing.
+    """
+
+    def __init__(self, source: AudioSource) -> None:
+        self.source = source
+        self.sample_rate = source.sample_rate
+        self._read_bytes = 0
+        self._started: float | None = None
+
+    def read(self, n_bytes: int) -> bytes:
+        if self._started is None:
+            self._started = time.perf_counter()
+        data = self.source.read(n_bytes)
+        self._read_bytes += len(data)
+        wait = self.arrival(self._read_bytes / (SAMPLE_WIDTH * self.sample_rate)) - time.perf_counter()
+        if wait > 0:
+            time.sleep(wait)
+        return data
+
+    def arrival(self, stream_s: float) -> float:
+        """When (``time.perf_counter``) the sample at ``stream_s`` into the stream arrived."""
+        return (self._started if self._started is not None else time.perf_counter()) + stream_s
+
+    def close(self) -> None:
+        self.source.close()
 
 
 class WavSink:

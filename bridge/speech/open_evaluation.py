@@ -9,8 +9,10 @@ conversation, once by the grammar recogniser alone (before) and once by the open
 * the share of **new** object names (none of them in the NLU data or the synthetic scene) whose
   transcript contains the name — what teaching a new object by voice needs — overall and in its
   development and held-out halves (``held_out``);
-* latency from the end of speech to the transcript: the audio the VAD still waits for after the
-  speech ended (its window and margin) plus the recognition time, wall and CPU.
+* latency from the end of speech to the transcript, wall and CPU. The WAV is delivered at real time,
+  as a microphone would (``RealTimeSource``), and the recogniser decodes while the speech arrives;
+  the latency counts from the moment the last speech sample (where the VAD put the end) arrived, so
+  it holds the VAD's wait for the end (its window and margin) and what is left of the recognition.
 """
 
 from __future__ import annotations
@@ -23,12 +25,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from bridge.speech.asr import Recognizer, Transcript
-from bridge.speech.audio import WavSource
+from bridge.speech.asr import Recognizer, Transcript, streamed
+from bridge.speech.audio import RealTimeSource, WavSource
 from bridge.speech.evaluation import TEACHING_UTTERANCES, synthesise_utterance, word_errors
 from bridge.speech.grammar import normalise
 from bridge.speech.tts import Voice
-from bridge.speech.vad import utterances
+from bridge.speech.vad import utterance_events
 
 # Household objects absent from corpora/nlu/*.yml and the synthetic scene (a test checks it).
 NEW_OBJECT_NAMES = (
@@ -53,53 +55,28 @@ class Heard:
 
     said: str
     transcript: Transcript
-    latency_s: float  # end of speech (as the VAD saw it) -> transcript, wall time
-    cpu_s: float  # recognition CPU time of this process (all its threads)
-
-
-class _CountingSource:
-    """A WAV source that knows how much audio has been read: where the stream is when the VAD yields."""
-
-    def __init__(self, source: WavSource) -> None:
-        self.source = source
-        self.sample_rate = source.sample_rate
-        self.read_bytes = 0
-
-    def read(self, n_bytes: int) -> bytes:
-        data = self.source.read(n_bytes)
-        self.read_bytes += len(data)
-        return data
-
-    def close(self) -> None:
-        self.source.close()
-
-    @property
-    def position_s(self) -> float:
-        return self.read_bytes / (2 * self.sample_rate)
+    latency_s: float  # the end of speech (as the VAD saw it) has arrived -> transcript, wall time
+    cpu_s: float  # recognition CPU time of this process (all its threads), while speaking and after
 
 
 def hear(recognizer: Recognizer, wav: Path, said: str) -> Heard:
-    """``wav`` through VAD and ``recognizer``; pieces the VAD cut apart are joined."""
-    texts: list[str] = []
-    confidences: list[float] = []
-    engines: list[Transcript] = []
-    latency = cpu = 0.0
+    """``wav`` through VAD and ``recognizer`` as from a microphone (``RealTimeSource``: the recogniser
+    decodes while the speech arrives); pieces the VAD cut apart are joined. Latency counts from the
+    moment the last speech sample arrived, so the VAD's wait for the end is in it."""
+    heard: list[Transcript] = []
+    latency = 0.0
+    cpu_started = time.process_time()
     with WavSource(wav) as wav_source:
-        source = _CountingSource(wav_source)
-        for utterance in utterances(source):
-            waited = max(source.position_s - utterance.end_s, 0.0)
-            started, cpu_started = time.perf_counter(), time.process_time()
-            transcript = recognizer.transcribe(utterance.pcm)
-            latency = waited + time.perf_counter() - started
-            cpu += time.process_time() - cpu_started
+        source = RealTimeSource(wav_source)
+        for ended, transcript in streamed(recognizer, utterance_events(source)):
+            latency = time.perf_counter() - source.arrival(ended.end_s)
             if transcript.text:
-                texts.append(transcript.text)
-                confidences.append(transcript.confidence)
-                engines.append(transcript)
-    if not engines:
+                heard.append(transcript)
+    cpu = time.process_time() - cpu_started
+    if not heard:
         return Heard(said, Transcript.nothing(), latency, cpu)
-    joined = Transcript(" ".join(texts), min(confidences), engines[-1].search, None, 0.0)
-    return Heard(said, joined, latency, cpu)
+    texts, least_sure = " ".join(t.text for t in heard), min(t.confidence for t in heard)
+    return Heard(said, Transcript(texts, least_sure, heard[-1].search, None, 0.0), latency, cpu)
 
 
 def name_utterances(names: Sequence[str] = NEW_OBJECT_NAMES) -> list[tuple[str, str, Voice]]:

@@ -58,6 +58,7 @@ class OpenVocabularyRecognizer:
         self.whisper = WhisperRecognizer(whisper)
         self.labels: tuple[str, ...] = grammar.labels
         self.accept = accept
+        self._audio = bytearray()  # the utterance being fed, for Whisper once it has ended
 
     @property
     def grammar(self) -> Grammar:
@@ -70,8 +71,24 @@ class OpenVocabularyRecognizer:
         self.labels = tuple(dict.fromkeys([*(x for x in self.labels if x not in learned), *learned]))
 
     def transcribe(self, pcm: bytes | bytearray | memoryview) -> Transcript:
-        audio = bytes(pcm)
-        heard = self.grammar_recognizer.transcribe(audio)
+        self.begin()
+        self.feed(pcm)
+        return self.finish()
+
+    def begin(self) -> None:
+        """Start an utterance: the grammar search runs on each ``feed`` while the user speaks."""
+        self.grammar_recognizer.begin()
+        self._audio = bytearray()
+
+    def feed(self, pcm: bytes | bytearray | memoryview) -> None:
+        self.grammar_recognizer.feed(pcm)
+        self._audio += pcm
+
+    def finish(self) -> Transcript:
+        """The grammar's transcript, or (not a confident command) Whisper's, reconciled with it; the
+        Whisper pass needs the whole utterance, so it runs once the speech has ended."""
+        heard = self.grammar_recognizer.finish()
+        audio, self._audio = bytes(self._audio), bytearray()
         if heard.search == "none" and heard.duration_s < 0.1:
             return heard
         if self._is_command(heard):

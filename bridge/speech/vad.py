@@ -44,11 +44,52 @@ class Utterance:
     end_s: float
 
 
-def utterances(source: AudioSource, config: VadConfig | None = None) -> Iterator[Utterance]:
-    """Each speech segment of ``source``, as soon as its end (and trailing margin) has been heard.
+@dataclass(frozen=True)
+class SpeechStarted:
+    """Speech began at ``start_s``; the utterance's samples (from ``start_s`` less the margin) follow."""
 
-    The Endpointer returns speech with a delay of about one window, so the samples are cut from a
-    history of the raw stream at the Endpointer's start and end times rather than taken from its output.
+    start_s: float
+
+
+@dataclass(frozen=True)
+class SpeechAudio:
+    """The utterance's next samples, in order: together, exactly what ``Utterance.pcm`` holds."""
+
+    pcm: bytes
+
+
+@dataclass(frozen=True)
+class SpeechEnded:
+    """The utterance ended: its speech lay between ``start_s`` and ``end_s``; its last samples came before."""
+
+    start_s: float
+    end_s: float
+
+
+UtteranceEvent = SpeechStarted | SpeechAudio | SpeechEnded
+
+
+def utterances(source: AudioSource, config: VadConfig | None = None) -> Iterator[Utterance]:
+    """Each speech segment of ``source``, as soon as its end (and trailing margin) has been heard."""
+    pcm = bytearray()
+    for event in utterance_events(source, config):
+        if isinstance(event, SpeechStarted):
+            pcm = bytearray()
+        elif isinstance(event, SpeechAudio):
+            pcm += event.pcm
+        else:
+            yield Utterance(bytes(pcm), event.start_s, event.end_s)
+
+
+def utterance_events(source: AudioSource, config: VadConfig | None = None) -> Iterator[UtteranceEvent]:
+    """Each utterance of ``source`` as it is spoken: its start, its samples as they arrive, its end.
+
+    A recogniser fed these decodes while the user speaks, so only the tail of the search is left when
+    the speech ends. The Endpointer reports speech about one window late, so the samples come from a
+    history of the raw stream: from the speech start less ``margin_s`` (already in the history when
+    the start is seen) to the speech end plus ``margin_s``. While the speech goes on, samples are
+    passed on at most ``window_s - margin_s`` behind the stream (none with the defaults: the end is
+    seen 0.27 s late, inside the 0.3 s trailing margin), so none after the end's margin is ever passed.
     """
     config = config or VadConfig()
     try:
@@ -58,6 +99,9 @@ def utterances(source: AudioSource, config: VadConfig | None = None) -> Iterator
     except ValueError as exc:
         raise AudioFormatError(f"voice activity detection cannot run on this input: {exc}") from None
     history = _History(source.sample_rate, keep_s=config.window_s + config.margin_s + 1.0)
+    lag_s = max(config.window_s - config.margin_s, 0.0)
+    opened: float | None = None  # speech start of the utterance being passed on
+    resume_s = 0.0  # where speech cut at max_utterance_s goes on (the Endpointer keeps its old start)
     pending: tuple[float, float] | None = None  # (start, end) of speech whose trailing margin is due
     while True:
         frame = source.read(endpointer.frame_bytes)
@@ -65,27 +109,40 @@ def utterances(source: AudioSource, config: VadConfig | None = None) -> Iterator
         last = len(frame) < endpointer.frame_bytes
         speaking = endpointer.in_speech
         found = endpointer.process(frame) if not last else endpointer.end_stream(frame) if speaking else None
-        if speaking or found is not None:
-            history.hold()
-            length = endpointer.speech_end - endpointer.speech_start
-            if last or not endpointer.in_speech or length > config.max_utterance_s:
-                pending = (endpointer.speech_start, endpointer.speech_end)
+        if (speaking or found is not None) and pending is None:
+            if opened is None:
+                opened = max(endpointer.speech_start, resume_s)
+                history.hold_from(opened - config.margin_s)
+                yield SpeechStarted(opened)
+            if last or not endpointer.in_speech or endpointer.speech_end - opened > config.max_utterance_s:
+                pending = (opened, endpointer.speech_end)
         if pending is not None and (last or history.end_s >= pending[1] + config.margin_s):
-            yield Utterance(history.cut(pending[0] - config.margin_s, pending[1] + config.margin_s), *pending)
-            pending = None
+            yield from _audio(history.take(pending[1] + config.margin_s))
+            yield SpeechEnded(*pending)
+            history.release()
+            resume_s = pending[1] if endpointer.in_speech and not last else 0.0
+            opened = pending = None
+        elif opened is not None:
+            yield from _audio(history.take(history.end_s - lag_s))
         if last:
             break
 
 
+def _audio(pcm: bytes) -> Iterator[SpeechAudio]:
+    if pcm:
+        yield SpeechAudio(pcm)
+
+
 class _History:
-    """The most recent samples of a stream, addressed by time since the stream began."""
+    """The most recent samples of a stream, addressed by time since the stream began; while held,
+    everything from the hold on is kept until taken."""
 
     def __init__(self, sample_rate: int, keep_s: float) -> None:
         self._bytes_per_s = 2 * sample_rate
         self._keep = int(keep_s * self._bytes_per_s) // 2 * 2
         self._buffer = bytearray()
         self._start = 0  # stream offset (bytes) of _buffer[0]
-        self._held = False
+        self._taken: int | None = None  # stream offset up to which a held stretch was taken
 
     @property
     def end_s(self) -> float:
@@ -94,16 +151,25 @@ class _History:
     def append(self, frame: bytes) -> None:
         self._buffer += frame
         excess = len(self._buffer) - self._keep
-        if not self._held and excess > 0:
+        if self._taken is None and excess > 0:
             del self._buffer[:excess]
             self._start += excess
 
-    def hold(self) -> None:
-        """Keep everything from now on (speech is going on) until the next cut."""
-        self._held = True
+    def hold_from(self, start_s: float) -> None:
+        """Keep everything from ``start_s`` on (speech is going on) for ``take``."""
+        self._taken = max(self._offset(start_s), self._start)
 
-    def cut(self, start_s: float, end_s: float) -> bytes:
-        first = max(int(start_s * self._bytes_per_s) // 2 * 2 - self._start, 0)
-        stop = max(int(end_s * self._bytes_per_s) // 2 * 2 - self._start, first)
-        self._held = False
-        return bytes(self._buffer[first:stop])
+    def take(self, end_s: float) -> bytes:
+        """The held samples not taken yet, up to ``end_s``; the history keeps them until released."""
+        if self._taken is None:
+            return b""
+        stop = min(max(self._offset(end_s), self._taken), self._start + len(self._buffer))
+        pcm = bytes(self._buffer[self._taken - self._start : stop - self._start])
+        self._taken = stop
+        return pcm
+
+    def release(self) -> None:
+        self._taken = None
+
+    def _offset(self, time_s: float) -> int:
+        return int(time_s * self._bytes_per_s) // 2 * 2
