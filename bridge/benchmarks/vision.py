@@ -22,6 +22,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bridge.console import CLIError
+
 NAME = "vision"
 HELP = "segment/track/mask/crop stage timings per 640x480 frame (median, p95, points/s)"
 TARGET_MS = 33.0
@@ -83,6 +85,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
+    if args.no_real and (args.segment_baseline or args.baseline_tree):
+        raise CLIError("--segment-baseline and --baseline-tree time the real-capture rows: drop --no-real")
     pinned = hasattr(os, "sched_setaffinity") and args.cores > 0
     before = os.sched_getaffinity(0) if pinned else set()
     if pinned:

@@ -72,6 +72,7 @@ CASES = {
     "bad dialogue script": ["test-dialogues", "bad.yml"],
     "bad dialogue script (check)": ["dialogue", "check", "bad.yml"],
     "unknown category": ["eval", "teacher", "--categories", "no_such_thing"],
+    "a baseline with no real rows to time": ["bench", "vision", "--no-real", "--baseline-tree", "."],
 }
 
 
