@@ -162,13 +162,13 @@ class RobotService:
 class TableWatch:
     """What vision reports on ``vision/objects``, for waiting until a scene change has taken effect."""
 
-    def __init__(self, client: zenoh.Session) -> None:
+    def __init__(self, client: zenoh.Session, robot: str = ROBOT) -> None:
         self._objects: tuple[protocol.SeenObject, ...] = ()
         self._frames = 0
         self._stamp = 0.0  # of the newest report
         self._changed = threading.Condition()
         self._subscriber = client.declare_subscriber(
-            protocol.key(ROBOT, protocol.VISION_OBJECTS), lambda s: self._update(s.payload.to_bytes())
+            protocol.key(robot, protocol.VISION_OBJECTS), lambda s: self._update(s.payload.to_bytes())
         )
 
     def _update(self, payload: bytes) -> None:
@@ -185,16 +185,22 @@ class TableWatch:
         with self._changed:
             return self._stamp
 
-    def wait(self, done: Callable[[tuple[protocol.SeenObject, ...]], bool], frames: int) -> bool:
-        """Until a processed frame's tracked objects satisfy ``done``, for at most ``frames`` frames."""
+    def wait(
+        self,
+        done: Callable[[tuple[protocol.SeenObject, ...]], bool],
+        frames: int,
+        timeout_s: float = SCENE_TIMEOUT_S,
+    ) -> bool:
+        """Until a processed frame's tracked objects satisfy ``done``, for at most ``frames`` frames
+        (and ``timeout_s``); ``done`` may read ``stamp``."""
         with self._changed:
             start = self._frames
             ok = self._changed.wait_for(
                 lambda: self._frames > start and (done(self._objects) or self._frames - start >= frames),
-                SCENE_TIMEOUT_S,
+                timeout_s,
             )
             if not ok:
-                log.warning("vision processed no frame within %.0f s", SCENE_TIMEOUT_S)
+                log.warning("vision processed no frame within %.0f s", timeout_s)
             return ok and done(self._objects)
 
     def close(self) -> None:

@@ -42,6 +42,8 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 TYPED_ANSWER_TIMEOUT_S = 120.0  # typing an answer takes longer than saying it
 SCENE_TIMEOUT_S = 60.0  # the camera renders a synthetic showing when first shown
+VISION_ALIVE_S = 0.5  # a chat without a vision node (--nodes) does not wait for it
+VISION_FRAMES, VISION_WAIT_S = 90, 15.0  # at most, until vision sees the object shown
 HELP = """chat commands (not sent to the robot):
   :show SPEC   put something else in front of the camera, e.g. :show synthetic:banana
   :scenes      list what :show accepts
@@ -232,12 +234,14 @@ def _start(
 
 
 def _camera_switch(session: zenoh.Session, robot: str) -> Callable[[str], str]:
-    """``:show SPEC``: the spec checked here, then the camera node asked to switch to it."""
+    """``:show SPEC``: the spec checked here, then the camera node asked to switch to it; the answer
+    comes once vision sees an object in the new frames (else "What is this?" typed at once found none)."""
 
     def show(spec: str) -> str:
         from bridge import protocol
-        from bridge.node import RemoteError, RequestTimeout, request
+        from bridge.node import RemoteError, RequestTimeout, request, wait_alive
         from vision.sources import SourceError, open_source
+        from vision.sources.spec import EMPTY_SCENE
 
         try:
             open_source(spec).close()
@@ -246,9 +250,27 @@ def _camera_switch(session: zenoh.Session, robot: str) -> Callable[[str], str]:
             return f"cannot show {spec}: the camera did not answer"
         except (SourceError, RemoteError) as error:
             return f"cannot show {spec}: {error}"
-        return f"the camera now sees {spec}"
+        if spec.startswith(EMPTY_SCENE) or not wait_alive(session, robot, "vision", VISION_ALIVE_S):
+            return f"the camera now sees {spec}"
+        return f"the camera now sees {spec}" + _vision_sees(session, robot, time.time())
 
     return show
+
+
+def _vision_sees(session: zenoh.Session, robot: str, switched_at: float) -> str:
+    """What vision makes of the first frames after a switch at ``switched_at``: a note to the message."""
+    from bridge.world import TableWatch
+
+    watch = TableWatch(session, robot)
+    try:
+        seen = watch.wait(
+            lambda objects: watch.stamp > switched_at and any(o.in_view for o in objects),
+            VISION_FRAMES,
+            VISION_WAIT_S,
+        )
+    finally:
+        watch.close()
+    return "" if seen else " (vision sees no object in it yet)"
 
 
 class ChatCommands:
