@@ -226,6 +226,12 @@ class SpeechRecognizer:
         self._decoder.process_raw(audio, full_utt=False)
         self._phones.process_raw(audio, full_utt=False)
 
+    @property
+    def utterance_audio(self) -> bytes:
+        """The samples fed since ``begin`` (a second recogniser that needs the whole utterance reads
+        them here before ``finish``)."""
+        return bytes(self._streamed().audio)
+
     def finish(self) -> Transcript:
         """The transcript of the utterance fed since ``begin``: only the search's tail is left to do."""
         utterance = self._streamed()

@@ -58,7 +58,6 @@ class OpenVocabularyRecognizer:
         self.whisper = WhisperRecognizer(whisper)
         self.labels: tuple[str, ...] = grammar.labels
         self.accept = accept
-        self._audio = bytearray()  # the utterance being fed, for Whisper once it has ended
 
     @property
     def grammar(self) -> Grammar:
@@ -78,17 +77,15 @@ class OpenVocabularyRecognizer:
     def begin(self) -> None:
         """Start an utterance: the grammar search runs on each ``feed`` while the user speaks."""
         self.grammar_recognizer.begin()
-        self._audio = bytearray()
 
     def feed(self, pcm: bytes | bytearray | memoryview) -> None:
         self.grammar_recognizer.feed(pcm)
-        self._audio += pcm
 
     def finish(self) -> Transcript:
         """The grammar's transcript, or (not a confident command) Whisper's, reconciled with it; the
         Whisper pass needs the whole utterance, so it runs once the speech has ended."""
+        audio = self.grammar_recognizer.utterance_audio
         heard = self.grammar_recognizer.finish()
-        audio, self._audio = bytes(self._audio), bytearray()
         if heard.search == "none" and heard.duration_s < 0.1:
             return heard
         if self._is_command(heard):
