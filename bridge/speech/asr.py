@@ -239,10 +239,11 @@ class SpeechRecognizer:
         duration = len(utterance.audio) / (2 * self.config.sample_rate)
         if duration < _MIN_UTTERANCE_S:
             return Transcript.nothing(duration)
+        audio = bytes(utterance.audio)
         if not utterance.live:
             self._start_searches()
-            self._decoder.process_raw(bytes(utterance.audio), full_utt=True)
-            self._phones.process_raw(bytes(utterance.audio), full_utt=True)
+            self._decoder.process_raw(audio, full_utt=True)
+            self._phones.process_raw(audio, full_utt=True)
         self._decoder.end_utt()
         self._phones.end_utt()
         self._heard_speech = True
@@ -252,7 +253,7 @@ class SpeechRecognizer:
             if not self.config.lm_fallback:
                 return Transcript.nothing(duration)
             log.debug("no complete grammar sentence: using the language model")
-            heard, search = self._decode(self._lm_search, bytes(utterance.audio)), "lm"
+            heard, search = self._decode(self._lm_search, audio), "lm"
         if heard is None or reference is None or not normalise(heard.text):
             return Transcript.nothing(duration)
         text = normalise(heard.text)
