@@ -40,6 +40,18 @@ find_python() {  # $1 = minor version, e.g. 3.11
 
 stamp_of() { cat "$@" | sha256sum | cut -d' ' -f1; }
 
+# What each installed venv takes on disk (measured; torch's CUDA libraries are most of .venv). A full
+# disk would otherwise end the setup deep inside pip, after minutes.
+declare -A VENV_GB=([.venv]=9 [.venv-rasa]=3)
+
+ensure_disk_space() {  # $1 = venv dir about to be installed
+    local free_gb; free_gb=$(( $(df -Pk . | awk 'NR == 2 {print $4}') / 1048576 ))
+    if [ "$free_gb" -lt "${VENV_GB[$1]}" ]; then
+        log "not enough disk space for $1: it needs about ${VENV_GB[$1]} GB, $free_gb GB are free here"
+        exit 1
+    fi
+}
+
 ensure_venv() {  # $1 = venv dir, $2 = python, $3.. = files hashed into the stamp; returns 1 when it must be (re)installed
     local dir=$1 python=$2; shift 2
     local want; want=$(stamp_of "$@")
@@ -48,6 +60,7 @@ ensure_venv() {  # $1 = venv dir, $2 = python, $3.. = files hashed into the stam
     fi
     log "creating $dir with $python"
     rm -rf "$dir"
+    ensure_disk_space "$dir"
     "$python" -m venv "$dir"
     "$dir/bin/python" -m pip install -q --upgrade pip==24.3.1
     return 1
