@@ -228,6 +228,8 @@ class VisionPipeline:
             return None
         partial = Flag.TOUCHES_BORDER.value in report.flags
         accepted, reason = self.gate.judge(focus_id, report.mask, state.visible, partial)
+        if accepted and not state.confirmed:
+            accepted, reason = False, "a new track: it may still be the hand reaching in"
         return make_view(frame, report.mask, focus_id, self.config.preprocess, accepted, reason)
 
 

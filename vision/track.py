@@ -102,6 +102,9 @@ class TrackState:
     clean: bool = False  # the matched cluster is the object alone (its points and mask are the object's)
     colors: FloatArray | None = None  # (N, 3) in [0, 1] for ``points`` when they come from the model
     moving: bool = False  # being moved (or just held up after moving): see ``ParticleTracker._mark_moving``
+    # Past ``confirm_frames``: a hand reaching it no longer drops the track as the hand's own fingertips.
+    # Younger, the track may still vanish, so no view of it is kept (a collection would lose its object).
+    confirmed: bool = False
 
 
 @dataclass
@@ -351,6 +354,7 @@ class ParticleTracker:
             index,
             clean,
             colors,
+            confirmed=track.age >= cfg.confirm_frames,
         )
 
     def _reanchor(self, track: _Track, cand: Candidate, estimate: npt.NDArray[np.float64]) -> None:

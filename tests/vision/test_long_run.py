@@ -76,6 +76,25 @@ def test_looped_showing_keeps_one_track() -> None:
     assert len(ids) <= 2, f"track ids over {LOOPS} loops: {sorted(ids)}"  # the mug, or it and one re-start
 
 
+@pytest.mark.parametrize("start", [9, 10])
+def test_a_vision_started_mid_showing_keeps_no_view_of_a_track_it_drops(start: int) -> None:
+    """A vision process restarted while the hand is about to reach the mug (the kill test: the camera
+    plays on) first sees the mug as a new track, which the hand's arrival within ``confirm_frames``
+    drops as the hand's fingertips. Views of it, taken by a collection, left it waiting for a track
+    that never came back ("I lost sight of the mug"): no view of a track is accepted before the
+    tracker has confirmed it."""
+    frames = _mug_frames()
+    pipeline = VisionPipeline()
+    accepted: dict[int, int] = {}
+    for i in range(start, start + 2 * len(frames)):
+        view = pipeline.process(frames[i % len(frames)]).view
+        if view is not None and view.accepted:
+            accepted[view.track_id] = accepted.get(view.track_id, 0) + 1
+    dropped = set(accepted) - set(pipeline.tracker.track_ids)
+    assert not dropped, f"views accepted of tracks dropped since: {accepted}"
+    assert sum(accepted.values()) >= len(frames)  # the mug's views are still taken
+
+
 @pytest.mark.slow
 def test_looped_showing_with_dropped_frames_keeps_one_track(mug_segments: list[SegmentResult]) -> None:
     tracker = ParticleTracker(VisionPipeline().config.tracker)
