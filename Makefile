@@ -2,6 +2,11 @@
 VENV := .venv
 BIN := $(VENV)/bin
 export RASA_TELEMETRY_ENABLED := false
+# pytest-xdist workers, one test module each (--dist loadfile keeps a module's process fixtures in one
+# worker). The suite waits on processes and real-time audio half of the time: 2 workers on 2 cores
+# took it from ~17 to ~8 minutes. `make pytest TEST_WORKERS=0` runs it in one process.
+TEST_WORKERS ?= 2
+PYTEST := $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 .PHONY: setup demo test test-fast lint typecheck pytest bench clean
 
@@ -19,13 +24,13 @@ typecheck: setup
 	$(BIN)/mypy
 
 pytest: setup
-	$(BIN)/python -m pytest -q
+	$(PYTEST)
 
 test: lint typecheck pytest
 
 # The quick loop while working: no test that starts processes or a browser (`slow`).
 test-fast: setup
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(PYTEST) -m "not slow"
 
 bench: setup
 	$(BIN)/apprentice bench all
