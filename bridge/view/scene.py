@@ -135,7 +135,9 @@ class SceneLogger:
         self._drawn_at = -math.inf  # camera stamp of the last frame drawn
         self._depth_at = -math.inf  # and of the last depth image
         self._bare: float | None = None  # stamp of a frame drawn without vision's report
-        self._early: VisionObjects | None = None  # a due report whose frame has not come yet
+        # Due reports whose frames have not come yet, oldest first: the frames' subscriber runs on its own
+        # thread and, on a loaded machine, may lag behind vision by several reports.
+        self._early: deque[VisionObjects] = deque(maxlen=self.config.history)
         self._report_seen = time.monotonic()  # of the last vision report (or the start: vision may come)
         self._pinhole: tuple[float, ...] | None = None
         self._collecting = False
@@ -150,11 +152,11 @@ class SceneLogger:
         stamp = _frame_stamp(payload)
         with self._lock:
             self._frames.append((stamp, payload))
-            if self._early is not None and self._early.stamp == stamp:
+            self._draw_early_alone(stamp)
+            if self._early and self._early[0].stamp == stamp:
                 frame = protocol.parse_frame(payload)
                 self._draw_frame(frame)
-                self._draw_objects(self._early, frame)
-                self._early = None
+                self._draw_objects(self._early.popleft(), frame)
             elif time.monotonic() - self._report_seen > VISION_QUIET_S and self._due(stamp):
                 self._draw_frame(protocol.parse_frame(payload))
                 self._bare = stamp
@@ -166,20 +168,21 @@ class SceneLogger:
             if report.stamp == self._bare:  # its frame was drawn alone: vision is back, draw its objects
                 self._draw_objects(report, self._frame_at(report.stamp))
             elif self._due(report.stamp):
-                self._draw_early_alone()
                 frame = self._frame_at(report.stamp)
                 if frame is None:  # the frame's subscriber lags behind vision's (its own thread): wait
-                    self._early = report
+                    self._early.append(report)
                 else:
                     self._draw_frame(frame)
                     self._draw_objects(report, frame)
             self._bare = None
 
-    def _draw_early_alone(self) -> None:
-        """The report still waiting for its frame, drawn without it (its frame was dropped)."""
-        if self._early is not None:
-            self._draw_objects(self._early, None)
-            self._early = None
+    def _draw_early_alone(self, stamp: float) -> None:
+        """The reports whose frames will not come, drawn without them. Frames come in order, so the
+        frame stamped ``stamp`` says that those queued before its own report (a new replay's stamps go
+        back), or stamped before it, lost theirs."""
+        waited_for = any(r.stamp == stamp for r in self._early)
+        while self._early and self._early[0].stamp != stamp and (waited_for or self._early[0].stamp < stamp):
+            self._draw_objects(self._early.popleft(), None)
 
     def _due(self, stamp: float) -> bool:
         """At most ``max_hz`` frames per second of camera time; a stamp going back (a new replay) is due."""

@@ -135,6 +135,25 @@ def test_a_report_that_arrives_before_its_frame_is_drawn_with_its_points_when_th
     assert counts["/world/segments"] == 3 and counts["/world/camera/color"] == 3
 
 
+def test_frames_lagging_reports_behind_vision_are_each_drawn_with_their_report(tmp_path: Path) -> None:
+    """On a loaded machine the frames' subscriber thread fell two reports behind vision's: the
+    second report drew the first without its frame, whose colour image was then never drawn."""
+    pipeline = VisionPipeline()
+    shown = render_showing("mug", 1, 1, n_frames=3)
+    path = tmp_path / "scene.rrd"
+    scene = saved_scene(path, ViewConfig(max_hz=100.0))
+    for i, frame in enumerate(shown):
+        frame.stamp = 1000.0 + i
+        scene.objects(protocol.VisionObjects.from_result(pipeline.process(frame), frame.frame_id))
+    for frame in shown:
+        scene.frame(encode_frame(frame))
+    scene.stream.flush()
+    scene.stream.disconnect()
+    counts = rows(path)
+    assert scene.frames_drawn == 3
+    assert counts["/world/camera/objects"] == 3 and counts["/world/camera/color"] == 3
+
+
 def test_dialogue_recognition_and_memory_are_logged_on_the_turn_timeline(tmp_path: Path) -> None:
     path = tmp_path / "talk.rrd"
     scene = saved_scene(path, ViewConfig())
