@@ -115,43 +115,31 @@ def test_frames_are_drawn_at_a_bounded_rate_with_segments_coloured_by_track(tmp_
     assert "camera" in timelines(path, "/world/camera/color")
 
 
-def test_a_report_that_arrives_before_its_frame_is_drawn_with_its_points_when_the_frame_comes(
-    tmp_path: Path,
+@pytest.mark.parametrize("ahead", [1, 3])
+def test_reports_that_arrive_before_their_frames_are_drawn_with_their_points_when_the_frames_come(
+    tmp_path: Path, ahead: int
 ) -> None:
-    """Frames and vision's reports come on separate subscriber threads: vision may win the race."""
+    """Frames and vision's reports come on separate subscriber threads: vision may win the race, on a
+    loaded machine by several reports (``ahead``; with one waiting report kept, the second drew the
+    first without its frame, whose colour image was then never drawn)."""
     pipeline = VisionPipeline()
     shown = render_showing("mug", 1, 1, n_frames=3)
-    path = tmp_path / "scene.rrd"
-    scene = saved_scene(path, ViewConfig(max_hz=100.0))
     for i, frame in enumerate(shown):
         frame.stamp = 1000.0 + i
-        scene.objects(protocol.VisionObjects.from_result(pipeline.process(frame), frame.frame_id))
-        scene.frame(encode_frame(frame))
+    reports = [protocol.VisionObjects.from_result(pipeline.process(f), f.frame_id) for f in shown]
+    path = tmp_path / "scene.rrd"
+    scene = saved_scene(path, ViewConfig(max_hz=100.0))
+    for i in range(0, len(shown), ahead):
+        for report in reports[i : i + ahead]:
+            scene.objects(report)
+        for frame in shown[i : i + ahead]:
+            scene.frame(encode_frame(frame))
     scene.stream.flush()
     scene.stream.disconnect()
     counts = rows(path)
     assert scene.frames_drawn == 3
     assert counts["/world/camera/objects"] == 3  # each report drawn once, with its frame
     assert counts["/world/segments"] == 3 and counts["/world/camera/color"] == 3
-
-
-def test_frames_lagging_reports_behind_vision_are_each_drawn_with_their_report(tmp_path: Path) -> None:
-    """On a loaded machine the frames' subscriber thread fell two reports behind vision's: the
-    second report drew the first without its frame, whose colour image was then never drawn."""
-    pipeline = VisionPipeline()
-    shown = render_showing("mug", 1, 1, n_frames=3)
-    path = tmp_path / "scene.rrd"
-    scene = saved_scene(path, ViewConfig(max_hz=100.0))
-    for i, frame in enumerate(shown):
-        frame.stamp = 1000.0 + i
-        scene.objects(protocol.VisionObjects.from_result(pipeline.process(frame), frame.frame_id))
-    for frame in shown:
-        scene.frame(encode_frame(frame))
-    scene.stream.flush()
-    scene.stream.disconnect()
-    counts = rows(path)
-    assert scene.frames_drawn == 3
-    assert counts["/world/camera/objects"] == 3 and counts["/world/camera/color"] == 3
 
 
 def test_dialogue_recognition_and_memory_are_logged_on_the_turn_timeline(tmp_path: Path) -> None:
