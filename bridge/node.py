@@ -103,11 +103,12 @@ class Node:
         return pub
 
     def subscribe(
-        self, relative: str, handler: Callable[[Payload], None], *, latest_only: bool = False
+        self, relative: str, handler: Callable[[Payload], None], *, latest_only: bool = False, keep: int = 1
     ) -> None:
-        """Run ``handler(payload)`` for each sample; ``latest_only`` keeps just the newest (drop-oldest)."""
+        """Run ``handler(payload)`` for each sample; ``latest_only`` keeps just the ``keep`` newest
+        waiting for the handler (drop-oldest), so a slow handler never holds the publisher back."""
         channel: Any = (
-            zenoh.handlers.RingChannel(1) if latest_only else zenoh.handlers.FifoChannel(FIFO_CAPACITY)
+            zenoh.handlers.RingChannel(keep) if latest_only else zenoh.handlers.FifoChannel(FIFO_CAPACITY)
         )
         subscriber = self.session.declare_subscriber(self.key(relative), channel)
         self._declared.append(subscriber)

@@ -28,6 +28,7 @@ from bridge.view.scene import SceneLogger
 
 log = logging.getLogger(__name__)
 LABELS_TIMEOUT_S = 2.0
+FRAME_SLACK = 4  # camera frames waiting for the scene's handler before the oldest is dropped
 
 
 class ViewNode(Node):
@@ -38,7 +39,9 @@ class ViewNode(Node):
         self.scene = scene
 
     def setup(self) -> None:
-        self.subscribe(protocol.CAMERA_RGBD, self.scene.frame, latest_only=True)
+        # A few frames of slack: the handler waits for the scene's lock while a report is drawn, and a
+        # replay sends the next frame as soon as vision is done (one kept: a frame lost under load).
+        self.subscribe(protocol.CAMERA_RGBD, self.scene.frame, latest_only=True, keep=FRAME_SLACK)
         self.subscribe(protocol.VISION_OBJECTS, lambda p: self.scene.objects(VisionObjects.parse(p)))
         self.subscribe(protocol.VISION_PROGRESS, lambda p: self.scene.progress(CollectProgress.parse(p)))
         self.subscribe(protocol.SPEECH_IN, lambda p: self.scene.heard(SpeechIn.parse(p)))

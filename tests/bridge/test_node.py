@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -65,3 +67,43 @@ def test_oversized_payload_is_rejected() -> None:
     with pytest.raises(protocol.ProtocolError) as too_large:
         protocol.SpeechIn.parse(b" " * (protocol.MAX_SIZE[protocol.SPEECH_IN] + 1))
     assert too_large.value.code == "too_large"
+
+
+class StalledNode(Node):
+    """Subscribes drop-oldest with slack; its handler stalls on the first sample until released."""
+
+    component = "stalled"
+
+    def __init__(self, session: zenoh.Session, robot: str, keep: int) -> None:
+        self.keep, self.handled = keep, []
+        self.stalled, self.release = threading.Event(), threading.Event()
+        super().__init__(session, robot)
+
+    def setup(self) -> None:
+        self.subscribe("frames", self._on_sample, latest_only=True, keep=self.keep)
+
+    def _on_sample(self, payload: bytes) -> None:
+        self.stalled.set()
+        self.release.wait(30)
+        self.handled.append(int(payload))
+
+
+def test_a_stalled_drop_oldest_handler_still_gets_the_newest_it_keeps(
+    sessions: tuple[zenoh.Session, zenoh.Session],
+) -> None:
+    """The viewer's camera subscription: a handler held up for a few frames (waiting for the scene's
+    lock) drops none of the ``keep`` newest; with one kept, a replay's saved session lost a frame."""
+    server, client = sessions
+    with StalledNode(server, ROBOT, keep=4) as node:
+        assert wait_alive(client, ROBOT, "stalled", timeout=10)
+        key = protocol.key(ROBOT, "frames")
+        client.put(key, b"0")
+        assert node.stalled.wait(10)
+        for i in range(1, 6):
+            client.put(key, str(i).encode())
+        time.sleep(1.0)  # let the five reach the subscriber's ring on loopback
+        node.release.set()
+        deadline = time.monotonic() + 10
+        while 5 not in node.handled and time.monotonic() < deadline:
+            time.sleep(0.05)
+    assert node.handled[0] == 0 and {2, 3, 4, 5} <= set(node.handled)
