@@ -28,7 +28,7 @@ from bridge.recording import SessionRecorder
 log = logging.getLogger(__name__)
 SHUTDOWN_S = 1.5  # a signal ends the process by then, whatever it was doing (the promise is 2 s)
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
-_WAKE_S = 0.2  # Python runs signal handlers in the main thread, only once it wakes
+_WAKE_S = 0.2  # how late a signal taken by another thread may be handled
 NodeFactory = Callable[[zenoh.Session, str], Node]
 
 
@@ -54,14 +54,25 @@ def run_nodes(
         if signals is not None:
             signals.started()
         log.info("serving %s as %s", ", ".join(n.component for n in nodes), session.info.zid())
-        while not stop.wait(_WAKE_S):  # a signal taken by another thread runs its handler here
-            pass
+        wait_until(stop)
         for node in reversed(nodes):
             node.close()
         if recorder is not None:
             recorder.close()
     if signals is not None:
         signals.finish()
+
+
+def wait_until(event: threading.Event) -> None:
+    """Block the main thread until ``event`` is set, and still take Ctrl-C or SIGTERM at once.
+
+    CPython runs a signal's Python handler (KeyboardInterrupt too) only in the main thread, once it
+    is back in the interpreter. The kernel may hand a process's signal to any of its threads (Zenoh's,
+    torch's, a reader's); then a main thread asleep in an untimed ``Event.wait()`` never wakes to run
+    the handler, and Ctrl-C does nothing (the typed chat hung like that in CI). Waking every
+    ``_WAKE_S`` lets the handler run wherever the signal landed."""
+    while not event.wait(_WAKE_S):
+        pass
 
 
 class _Signals:

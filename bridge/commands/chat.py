@@ -76,6 +76,7 @@ def _run(args: argparse.Namespace) -> int:
     import zenoh
 
     from bridge.nodes.io import ConversationNode, UtteranceSource, Voice
+    from bridge.runtime import wait_until
 
     started = time.perf_counter()
     names = _names(args.nodes)
@@ -114,7 +115,7 @@ def _run(args: argparse.Namespace) -> int:
             flush=True,
         )
         user.start()
-        user.finished.wait()
+        wait_until(user.finished)
     except KeyboardInterrupt:
         pass
     except Exception as error:  # a node that cannot start: one line, as the CLI's boundary would say

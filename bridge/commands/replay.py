@@ -38,13 +38,14 @@ def _record(args: argparse.Namespace) -> int:
     import zenoh
 
     from bridge.recording import SessionRecorder
+    from bridge.runtime import wait_until
 
     stop = threading.Event()
     with zenoh.open(settings_from(args).to_zenoh()) as session:
         recorder = SessionRecorder(session, args.robot, args.out, frames=not args.no_frames)
         print(f"recording apprentice/{args.robot}/** into {args.out}; Ctrl-C to stop", file=sys.stderr)
         try:
-            stop.wait()
+            wait_until(stop)
         except KeyboardInterrupt:
             pass
         finally:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import zenoh
 
+from bridge.runtime import wait_until
 from bridge.view.node import ViewNode
 from bridge.view.scene import SceneLogger, ViewConfig
 from bridge.view.server import ViewerServer, open_stream
@@ -40,7 +41,7 @@ class View:
         stop = threading.Event()
         previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
         try:
-            stop.wait()
+            wait_until(stop)
         finally:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)

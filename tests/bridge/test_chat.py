@@ -8,8 +8,10 @@ with a farewell.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import re
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -88,6 +90,32 @@ def test_ctrl_d_and_ctrl_c_leave_at_once_with_a_farewell(tmp_path: Path, key: st
     child.sendcontrol(key)
     # At once, not after the robot's 120 s answer time-out: about a second on 2 busy cores (the
     # figures are in bridge/commands/chat.py _close); the deadlines are a loaded CI's.
+    child.expect_exact("robot> Goodbye!", timeout=LEAVE_S)
+    child.expect(pexpect.EOF, timeout=LEAVE_S)
+    child.close()
+    assert "Traceback" not in _screen(tmp_path)
+
+
+def _other_thread_taking(pid: int, signum: int) -> int:
+    """A thread of process ``pid``, not its main one, that does not block ``signum`` (Linux /proc)."""
+    for task in sorted(Path(f"/proc/{pid}/task").iterdir(), key=lambda t: int(t.name)):
+        blocked = re.search(r"^SigBlk:\s*([0-9a-f]+)$", (task / "status").read_text(), re.MULTILINE)
+        if int(task.name) != pid and blocked and not int(blocked.group(1), 16) >> (signum - 1) & 1:
+            return int(task.name)
+    pytest.skip(f"every thread of the chat but the main one blocks signal {signum}")
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux's /proc to pick a thread")
+def test_ctrl_c_taken_by_another_thread_still_leaves(tmp_path: Path) -> None:
+    """The kernel may give the terminal's SIGINT to any thread of the chat (Zenoh's, the reader's):
+    the main thread must still wake to run Python's handler (a chat in CI once ignored Ctrl-C)."""
+    tgkill = getattr(ctypes.CDLL(None, use_errno=True), "tgkill", None)
+    if tgkill is None:
+        pytest.skip("this C library has no tgkill")
+    child = _spawn(tmp_path, "--nodes", "camera,memory")
+    child.expect(r"ready after [\d.]+ s", timeout=STARTUP_S)
+    child.expect_exact("you> ")
+    assert tgkill(child.pid, _other_thread_taking(child.pid, signal.SIGINT), signal.SIGINT) == 0
     child.expect_exact("robot> Goodbye!", timeout=LEAVE_S)
     child.expect(pexpect.EOF, timeout=LEAVE_S)
     child.close()
