@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import logging
 import threading
+import time
 from collections.abc import Callable, Iterable
 from typing import Any, ClassVar, TypeVar
 
@@ -54,6 +55,7 @@ class Node:
         self.robot = robot
         self._declared: list[Any] = []
         self._workers: list[threading.Thread] = []
+        self._inputs: dict[str, tuple[zenoh.Subscriber, threading.Thread]] = {}  # by relative key
         self.stopping = threading.Event()
 
     # --- lifecycle -----------------------------------------------------------------------------
@@ -79,6 +81,18 @@ class Node:
         self._workers.clear()
         _undeclare(reversed(publishers))
         self._declared.clear()
+
+    def drain(self, relatives: Iterable[str], timeout: float) -> None:
+        """Stop taking samples on ``relatives`` and let their handlers finish the ones already received
+        (at most ``timeout`` seconds in all), before ``close``: for a node that must not lose what it
+        was sent (a saved view). A drop-oldest subscription drops what it holds when it goes."""
+        deadline = time.monotonic() + timeout
+        inputs = [self._inputs.pop(relative) for relative in relatives]
+        for subscriber, _ in inputs:
+            self._declared.remove(subscriber)
+            subscriber.undeclare()
+        for _, worker in inputs:
+            worker.join(max(0.0, deadline - time.monotonic()))
 
     def __enter__(self) -> Node:
         self.start()
@@ -117,7 +131,7 @@ class Node:
             for sample in subscriber.handler:
                 self._guard(relative, functools.partial(handler, sample.payload.to_bytes()))
 
-        self._spawn(f"{self.component}:{relative}", drain)
+        self._inputs[relative] = (subscriber, self._spawn(f"{self.component}:{relative}", drain))
 
     def serve(self, relative: str, handler: Callable[[Payload], Reply], *, concurrent: int = 1) -> None:
         """Answer queries on ``relative`` with ``handler(payload) -> reply message``.
@@ -186,10 +200,11 @@ class Node:
         event = protocol.ErrorEvent(self.component, relative, error.code, str(error))
         self.session.put(self.key(protocol.ERRORS), event.encode())
 
-    def _spawn(self, name: str, target: Callable[[], None]) -> None:
+    def _spawn(self, name: str, target: Callable[[], None]) -> threading.Thread:
         worker = threading.Thread(target=target, name=name, daemon=True)
         worker.start()
         self._workers.append(worker)
+        return worker
 
 
 def request(session: zenoh.Session, key: str, payload: dict[str, Any], timeout: float) -> dict[str, Any]:

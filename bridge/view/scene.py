@@ -127,7 +127,7 @@ class SceneLogger:
         self.stream = stream
         self.config = config or ViewConfig()
         self.frames_drawn = 0
-        self._lock = threading.Lock()
+        self._lock = threading.Condition()  # notified by each frame, for ``finish``
         self._frames: deque[tuple[float, bytes]] = deque(maxlen=self.config.history)
         self._reports: deque[VisionObjects] = deque(maxlen=self.config.history)
         self._camera_stamp = 0.0
@@ -160,6 +160,7 @@ class SceneLogger:
             elif time.monotonic() - self._report_seen > VISION_QUIET_S and self._due(stamp):
                 self._draw_frame(protocol.parse_frame(payload))
                 self._bare = stamp
+            self._lock.notify_all()  # reports may have stopped waiting (``finish``)
 
     def objects(self, report: VisionObjects) -> None:
         with self._lock:
@@ -175,6 +176,15 @@ class SceneLogger:
                     self._draw_frame(frame)
                     self._draw_objects(report, frame)
             self._bare = None
+
+    def finish(self, timeout: float) -> None:
+        """The view is closing: reports still waiting for their frames get ``timeout`` seconds for them
+        to come (the camera's subscription is still open), then are drawn without them, so that every
+        report received is in the saved recording (a replay closes right after its last frame)."""
+        with self._lock:
+            self._lock.wait_for(lambda: not self._early, timeout)
+            while self._early:
+                self._draw_objects(self._early.popleft(), None)
 
     def _draw_early_alone(self, stamp: float) -> None:
         """The reports whose frames will not come, drawn without them. Frames come in order, so the

@@ -26,6 +26,12 @@ LEAVE_S = 30.0
 ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
 
 
+def _as_from_a_terminal() -> None:
+    """Ctrl-C's SIGINT at its default, as a shell at a terminal starts the chat: a test run started in
+    the background (``make test &``) passes SIGINT ignored to its children, and Python keeps it so."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _spawn(tmp_path: Path, *options: str) -> Any:
     env = {**os.environ, "APPRENTICE_STATE_DIR": str(tmp_path / "state"), "TERM": "xterm"}
     env.pop("CI", None)
@@ -37,6 +43,7 @@ def _spawn(tmp_path: Path, *options: str) -> Any:
         timeout=60,
         dimensions=(50, 220),
         cwd=str(Path(__file__).resolve().parents[2]),
+        preexec_fn=_as_from_a_terminal,
     )
     child.logfile_read = (tmp_path / "screen.txt").open("w")
     return child

@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import threading
 import time
 import warnings
 from collections import Counter
@@ -19,11 +20,14 @@ from rerun.chunk import RrdReader
 
 from bridge import protocol
 from bridge.config import ZenohSettings
+from bridge.node import wait_alive
 from bridge.nodes.camera import CameraNode
 from bridge.nodes.vision import VisionNode
 from bridge.recording import open_writer
+from bridge.view.node import ViewNode
 from bridge.view.scene import SceneLogger, ViewConfig, track_color
 from bridge.view.server import ViewerServer
+from bridge.world import open_loopback_pair
 from vision.frame import downscale, encode_frame
 from vision.pipeline import VisionPipeline
 from vision.synthetic import render_showing
@@ -140,6 +144,60 @@ def test_reports_that_arrive_before_their_frames_are_drawn_with_their_points_whe
     assert scene.frames_drawn == 3
     assert counts["/world/camera/objects"] == 3  # each report drawn once, with its frame
     assert counts["/world/segments"] == 3 and counts["/world/camera/color"] == 3
+
+
+class HeldScene(SceneLogger):
+    """A scene whose first frame is held up before it is drawn, as a long draw holds a loaded view."""
+
+    def __init__(self, stream: rr.RecordingStream, config: ViewConfig) -> None:
+        super().__init__(stream, config)
+        self.held, self.release = threading.Event(), threading.Event()
+        self.reports_seen = 0
+
+    def frame(self, payload: bytes) -> None:
+        if not self.held.is_set():
+            self.held.set()
+            self.release.wait(30)
+        super().frame(payload)
+
+    def objects(self, report: protocol.VisionObjects) -> None:
+        super().objects(report)
+        self.reports_seen += 1
+
+
+def test_a_view_closed_right_after_the_last_frame_draws_every_report_it_was_sent(tmp_path: Path) -> None:
+    """``replay --save`` closes the view as soon as the robot is done, when the camera's subscriber may
+    still be frames behind vision (held up drawing): reports wait for frames its drop-oldest ring
+    holds. Closed at once, the ring lost them (a saved replay in CI had 5 of 6 reports)."""
+    pipeline = VisionPipeline()
+    shown = render_showing("mug", 1, 1, n_frames=3)
+    for i, frame in enumerate(shown):
+        frame.stamp = 1000.0 + i
+    reports = [protocol.VisionObjects.from_result(pipeline.process(f), f.frame_id) for f in shown]
+    path = tmp_path / "closing.rrd"
+    stream = rr.RecordingStream("apprentice-test")
+    stream.set_sinks(rr.FileSink(str(path)))
+    scene = HeldScene(stream, ViewConfig(max_hz=100.0))
+    with open_loopback_pair() as (server, client):
+        node = ViewNode(server, "closing", scene=scene)
+        node.start()
+        assert wait_alive(client, "closing", "view", timeout=30)
+        client.put(protocol.key("closing", protocol.CAMERA_RGBD), encode_frame(shown[0]))
+        assert scene.held.wait(30)
+        for frame in shown[1:]:
+            client.put(protocol.key("closing", protocol.CAMERA_RGBD), encode_frame(frame))
+        for report in reports:  # after the frames on one link: the frames are in the ring by then
+            client.put(protocol.key("closing", protocol.VISION_OBJECTS), report.encode())
+        deadline = time.monotonic() + 30
+        while scene.reports_seen < len(reports) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        threading.Timer(0.3, scene.release.set).start()
+        node.close()
+    stream.flush()
+    stream.disconnect()
+    counts = rows(path)
+    assert counts["/world/camera/objects"] == 3 and counts["/world/camera/color"] == 3
+    assert counts["/world/segments"] == 3
 
 
 def test_dialogue_recognition_and_memory_are_logged_on_the_turn_timeline(tmp_path: Path) -> None:
