@@ -28,7 +28,7 @@ from bridge.view.node import ViewNode
 from bridge.view.scene import SceneLogger, ViewConfig, track_color
 from bridge.view.server import ViewerServer
 from bridge.world import open_loopback_pair
-from vision.frame import downscale, encode_frame
+from vision.frame import RGBDFrame, downscale, encode_frame
 from vision.pipeline import VisionPipeline
 from vision.synthetic import render_showing
 
@@ -119,6 +119,15 @@ def test_frames_are_drawn_at_a_bounded_rate_with_segments_coloured_by_track(tmp_
     assert "camera" in timelines(path, "/world/camera/color")
 
 
+def reported_frames(n: int) -> tuple[list[RGBDFrame], list[protocol.VisionObjects]]:
+    """``n`` frames of a mug showing one second apart, and vision's report of each."""
+    pipeline = VisionPipeline()
+    shown = render_showing("mug", 1, 1, n_frames=n)
+    for i, frame in enumerate(shown):
+        frame.stamp = 1000.0 + i
+    return shown, [protocol.VisionObjects.from_result(pipeline.process(f), f.frame_id) for f in shown]
+
+
 @pytest.mark.parametrize("ahead", [1, 3])
 def test_reports_that_arrive_before_their_frames_are_drawn_with_their_points_when_the_frames_come(
     tmp_path: Path, ahead: int
@@ -126,11 +135,7 @@ def test_reports_that_arrive_before_their_frames_are_drawn_with_their_points_whe
     """Frames and vision's reports come on separate subscriber threads: vision may win the race, on a
     loaded machine by several reports (``ahead``; with one waiting report kept, the second drew the
     first without its frame, whose colour image was then never drawn)."""
-    pipeline = VisionPipeline()
-    shown = render_showing("mug", 1, 1, n_frames=3)
-    for i, frame in enumerate(shown):
-        frame.stamp = 1000.0 + i
-    reports = [protocol.VisionObjects.from_result(pipeline.process(f), f.frame_id) for f in shown]
+    shown, reports = reported_frames(3)
     path = tmp_path / "scene.rrd"
     scene = saved_scene(path, ViewConfig(max_hz=100.0))
     for i in range(0, len(shown), ahead):
@@ -169,11 +174,7 @@ def test_a_view_closed_right_after_the_last_frame_draws_every_report_it_was_sent
     """``replay --save`` closes the view as soon as the robot is done, when the camera's subscriber may
     still be frames behind vision (held up drawing): reports wait for frames its drop-oldest ring
     holds. Closed at once, the ring lost them (a saved replay in CI had 5 of 6 reports)."""
-    pipeline = VisionPipeline()
-    shown = render_showing("mug", 1, 1, n_frames=3)
-    for i, frame in enumerate(shown):
-        frame.stamp = 1000.0 + i
-    reports = [protocol.VisionObjects.from_result(pipeline.process(f), f.frame_id) for f in shown]
+    shown, reports = reported_frames(3)
     path = tmp_path / "closing.rrd"
     stream = rr.RecordingStream("apprentice-test")
     stream.set_sinks(rr.FileSink(str(path)))
