@@ -69,7 +69,7 @@ def wait_until(event: threading.Event) -> None:
     CPython runs a signal's Python handler (KeyboardInterrupt too) only in the main thread, once it
     is back in the interpreter. The kernel may hand a process's signal to any of its threads (Zenoh's,
     torch's, a reader's); then a main thread asleep in an untimed ``Event.wait()`` never wakes to run
-    the handler, and Ctrl-C does nothing (the typed chat hung like that in CI). Waking every
+    the handler, and Ctrl-C does nothing (shown by steering SIGINT to another thread). Waking every
     ``_WAKE_S`` lets the handler run wherever the signal landed."""
     while not event.wait(_WAKE_S):
         pass

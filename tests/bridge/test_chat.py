@@ -115,7 +115,7 @@ def _other_thread_taking(pid: int, signum: int) -> int:
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux's /proc to pick a thread")
 def test_ctrl_c_taken_by_another_thread_still_leaves(tmp_path: Path) -> None:
     """The kernel may give the terminal's SIGINT to any thread of the chat (Zenoh's, the reader's):
-    the main thread must still wake to run Python's handler (a chat in CI once ignored Ctrl-C)."""
+    the main thread must still wake to run Python's handler (an untimed wait never did)."""
     tgkill = getattr(ctypes.CDLL(None, use_errno=True), "tgkill", None)
     if tgkill is None:
         pytest.skip("this C library has no tgkill")
